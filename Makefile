@@ -1,0 +1,48 @@
+# Two commands work on a fresh machine with only Python 3.11 and make:
+#   make demo   set up .venv and run the main job on the embedded sample data
+#   make test   set up .venv and run lint, type checks and the test suite
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed-stamp
+OUT    ?= out
+
+.PHONY: setup demo test lint typecheck pytest bench eval-real reproduce lock clean
+
+$(STAMP): pyproject.toml constraints.txt
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt -e '.[dev]'
+	touch $(STAMP)
+
+setup: $(STAMP)
+
+demo: setup
+	$(BIN)/imunav demo -o $(OUT)/demo
+
+lint: setup
+	$(BIN)/ruff check src tests bench
+	$(BIN)/ruff format --check src tests bench
+
+typecheck: setup
+	$(BIN)/mypy
+
+pytest: setup
+	$(BIN)/python -m pytest -q
+
+test: lint typecheck pytest
+
+bench: setup
+	$(BIN)/python bench/run.py
+
+eval-real: setup
+	$(BIN)/imunav evaluate --suite ../shared/data -o $(OUT)/eval-real
+
+reproduce: setup
+	$(BIN)/imunav reproduce -o $(OUT)/reproduce
+
+# Refresh the tested constraints file from what is installed in .venv (run after changing ranges).
+lock: setup
+	$(BIN)/python -m pip freeze --exclude-editable --disable-pip-version-check | grep -v '^imunav' > constraints.txt
+
+clean:
+	rm -rf $(VENV) $(OUT) .pytest_cache .mypy_cache .ruff_cache
