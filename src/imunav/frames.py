@@ -99,3 +99,37 @@ def wrap_angle(angle_rad: ArrayLike) -> FloatArray:
     """Wrap angles to [-pi, pi)."""
     a = np.asarray(angle_rad, dtype=np.float64)
     return np.asarray((a + np.pi) % (2.0 * np.pi) - np.pi, dtype=np.float64)
+
+
+def cumulative_rotation(rot0: Rotation, rotvec_b: ArrayLike) -> Rotation:
+    """``rot_wb`` after each body-frame rotation increment: rot_k = rot0 * exp(v_1) * ... * exp(v_k).
+
+    ``rotvec_b`` (n, 3) are the increments (rate x dt); entry 0 is ignored (rot_0 = rot0).
+    A log-depth prefix product of scipy rotations (no per-sample Python loop).
+    """
+    v = np.array(rotvec_b, dtype=np.float64, copy=True)
+    v[0] = 0.0
+    acc = Rotation.from_rotvec(v)
+    shift = 1
+    n = len(v)
+    while shift < n:
+        head = acc[:shift]
+        tail = acc[:-shift] * acc[shift:]
+        acc = Rotation.concatenate([head, tail])
+        shift *= 2
+    return rot0 * acc
+
+
+def midpoint_rotation(euler_rad: ArrayLike, rate_b_radps: ArrayLike, t_s: ArrayLike) -> Rotation:
+    """``rot_wb`` at the middle of each sample interval (t_{k-1}, t_k].
+
+    An IMU sample is the average over its interval, so the specific force is rotated with the
+    attitude half a step back from the end of the interval: rot(euler_{k-1}) * exp(rate_k dt_k / 2).
+    Sample 0 uses its own attitude.
+    """
+    e = np.asarray(euler_rad, dtype=np.float64)
+    w = np.asarray(rate_b_radps, dtype=np.float64)
+    t = np.asarray(t_s, dtype=np.float64)
+    dt = np.diff(t)
+    prev = euler_to_rotation(e[:-1]) * Rotation.from_rotvec(0.5 * w[1:] * dt[:, None])
+    return Rotation.concatenate([euler_to_rotation(e[:1]), prev])

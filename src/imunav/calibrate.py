@@ -1,0 +1,162 @@
+"""Static calibration: bias mu_0, noise covariances, levelling, local gravity (paper §2.2-2.3, §3.1).
+
+The paper records the sensor at rest first and uses 200 samples (2 s at 100 Hz) of it for the
+gyro bias (mu_0 of Alg. 2) and the noise covariances cov(omega_i), cov(a_i) of eq. (7) and (11).
+We find that static period automatically at the start of the log (or take one given in seconds):
+
+1. the first ``min_duration_s`` must be quiet by absolute limits (else: no static period);
+2. the period then grows while the paper's own stationary test (Alg. 1, causal window, with
+   thresholds from step 1's noise) still says "at rest", up to ``max_duration_s``; the last
+   window before motion was detected is dropped so no motion leaks into the bias.
+
+Roll and pitch come from the mean specific force (levelling); yaw is 0 by the world-frame
+convention; the gravity magnitude is that of the mean specific force, so the accelerometer's
+bias along gravity is absorbed (an IMU alone cannot separate the two).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from imunav.errors import CalibrationError, SettingsError
+from imunav.frames import level_from_specific_force
+from imunav.records import Calibration, ImuLog
+from imunav.stationary import StationarySettings, detect_stationary, window_samples
+
+
+@dataclass(frozen=True)
+class StaticSettings:
+    """How the static period is found.
+
+    Attributes
+    ----------
+    min_duration_s : float
+        Shortest usable static period, s.
+    max_duration_s : float
+        Longest static period used, s (more samples give a better bias; the paper used 2 s).
+    max_gyro_std_radps : float
+        Absolute quietness limit of the first ``min_duration_s`` (per axis std).
+    max_accel_std_mps2 : float
+        Same for the accelerometer (rotor vibration on the ground is ~0.3 m/s^2).
+    gravity_range_mps2 : (float, float)
+        Plausible |mean specific force| at rest; outside it the units are probably wrong.
+    detector : StationarySettings
+        The test that decides where the static period ends.
+    """
+
+    min_duration_s: float = 0.5
+    max_duration_s: float = 10.0
+    max_gyro_std_radps: float = 0.05
+    max_accel_std_mps2: float = 0.6
+    gravity_range_mps2: tuple[float, float] = (8.8, 10.8)
+    detector: StationarySettings = StationarySettings(detector="std+mean", min_stationary_s=0.0)
+
+    def __post_init__(self) -> None:
+        if not 0 < self.min_duration_s <= self.max_duration_s:
+            raise SettingsError(
+                f"need 0 < min_duration_s <= max_duration_s, got {self.min_duration_s}, {self.max_duration_s}"
+            )
+
+
+HOW_TO_GIVE = "give one with --static START:END (seconds), or static=(start_s, stop_s)"
+
+
+def _stats(log: ImuLog, lo: int, hi: int) -> Calibration:
+    gyro = log.gyro_b_radps[lo:hi]
+    accel = log.accel_b_mps2[lo:hi]
+    accel_mean = accel.mean(axis=0)
+    return Calibration(
+        start_s=float(log.t_s[lo]),
+        stop_s=float(log.t_s[hi - 1]),
+        n_samples=hi - lo,
+        gyro_bias_b_radps=gyro.mean(axis=0),
+        gyro_var_b=gyro.var(axis=0, ddof=1),
+        accel_mean_b_mps2=accel_mean,
+        accel_var_b=accel.var(axis=0, ddof=1),
+        gravity_mps2=float(np.linalg.norm(accel_mean)),
+        euler0_rad=level_from_specific_force(accel_mean),
+    )
+
+
+def _check_quiet(log: ImuLog, lo: int, hi: int, settings: StaticSettings, what: str) -> None:
+    gyro_std = log.gyro_b_radps[lo:hi].std(axis=0)
+    accel_std = log.accel_b_mps2[lo:hi].std(axis=0)
+    g = float(np.linalg.norm(log.accel_b_mps2[lo:hi].mean(axis=0)))
+    lo_g, hi_g = settings.gravity_range_mps2
+    if not lo_g <= g <= hi_g:
+        raise CalibrationError(
+            f"{what}: mean specific force is {g:.3f} m/s^2, not gravity ({lo_g}-{hi_g}); "
+            "are the accelerometer units right (--accel-units m/s2|g)? Or " + HOW_TO_GIVE
+        )
+    if np.any(gyro_std > settings.max_gyro_std_radps):
+        raise CalibrationError(
+            f"{what}: gyro std {np.max(gyro_std):.4f} rad/s > {settings.max_gyro_std_radps} (moving); "
+            + HOW_TO_GIVE
+        )
+    if np.any(accel_std > settings.max_accel_std_mps2):
+        raise CalibrationError(
+            f"{what}: accelerometer std {np.max(accel_std):.3f} m/s^2 > {settings.max_accel_std_mps2} "
+            "(moving); " + HOW_TO_GIVE
+        )
+
+
+def find_static_period(log: ImuLog, settings: StaticSettings = StaticSettings()) -> tuple[int, int]:
+    """Index range [lo, hi) of the static period at the start of ``log``.
+
+    Causal: the decision at sample k uses samples 0..k only, so the streaming navigator finds
+    the same period as the batch pipeline.
+    """
+    t = log.t_s
+    n_min = int(np.searchsorted(t, t[0] + settings.min_duration_s))
+    if n_min < 10 or n_min >= t.size:
+        raise CalibrationError(
+            f"log too short to calibrate: {log.duration_s:.2f} s ({t.size} samples); need more than "
+            f"{settings.min_duration_s} s at rest at the start"
+        )
+    _check_quiet(log, 0, n_min, settings, f"no static period in the first {settings.min_duration_s} s")
+    ref = _stats(log, 0, n_min)
+    n_max = int(np.searchsorted(t, t[0] + settings.max_duration_s))
+    head = log.slice(0, n_max)
+    still = detect_stationary(head.t_s, head.gyro_b_radps, head.accel_b_mps2, ref, settings.detector, centered=False)
+    moving = np.flatnonzero(~still[n_min:])
+    if moving.size == 0:
+        return 0, n_max
+    w = window_samples(t, settings.detector.window_s)
+    hi = max(n_min, n_min + int(moving[0]) - w)
+    return 0, hi
+
+
+def calibrate(
+    log: ImuLog,
+    static: tuple[float, float] | None = None,
+    settings: StaticSettings = StaticSettings(),
+) -> Calibration:
+    """Calibrate from the static period (found automatically, or ``static=(start_s, stop_s)``).
+
+    Returns
+    -------
+    Calibration
+        mu_0 (gyro bias), cov(omega_i), cov(a_i), mean specific force, gravity, initial attitude.
+
+    Raises
+    ------
+    CalibrationError
+        No usable static period; the message says how to give one.
+    """
+    if static is None:
+        lo, hi = find_static_period(log, settings)
+        return _stats(log, lo, hi)
+    start_s, stop_s = static
+    if not stop_s > start_s:
+        raise CalibrationError(f"static period {start_s}:{stop_s} s is empty; give START < END")
+    lo = int(np.searchsorted(log.t_s, start_s))
+    hi = int(np.searchsorted(log.t_s, stop_s, side="right"))
+    if hi - lo < 10:
+        raise CalibrationError(
+            f"static period {start_s}:{stop_s} s holds {hi - lo} samples of a log spanning "
+            f"{log.t_s[0]:.3f}..{log.t_s[-1]:.3f} s; need at least 10"
+        )
+    _check_quiet(log, lo, hi, replace(settings), f"the given static period {start_s}:{stop_s} s")
+    return _stats(log, lo, hi)

@@ -1,0 +1,141 @@
+"""The paper's per-axis Kalman filters (eq. 4-11): settings, initial states and batch wrappers.
+
+The wrappers allocate outputs and call the numba kernels; the streaming navigator calls the same
+kernels with a state it keeps between chunks.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from imunav.frames import euler_to_matrix
+from imunav.kalman.kernels import (
+    A_BIAS,
+    A_P,
+    ACCEL_STATE_SIZE,
+    G_ANGLE,
+    G_P,
+    GYRO_STATE_SIZE,
+    accel_kf_kernel,
+    gyro_kf_kernel,
+)
+from imunav.kalman.models import PAPER_BETA, AccelKfSettings, GyroKfSettings, accel_model, gyro_model
+from imunav.records import BoolArray, Calibration, FloatArray
+
+__all__ = [
+    "PAPER_BETA",
+    "AccelKfSettings",
+    "GyroKfSettings",
+    "accel_filter",
+    "accel_model",
+    "accel_noise",
+    "gyro_filter",
+    "gyro_model",
+    "gyro_noise",
+    "initial_accel_state",
+    "initial_gyro_state",
+]
+
+
+def gyro_noise(calib: Calibration, settings: GyroKfSettings) -> tuple[FloatArray, FloatArray]:
+    """R of eq. (7) per axis and the initial covariance blocks (3, 2, 2)."""
+    r_meas = settings.r_factor * calib.gyro_var_b
+    P0 = np.zeros((3, 2, 2))
+    P0[:, 0, 0] = float(np.max(calib.accel_var_b)) / calib.gravity_mps2**2 / calib.n_samples
+    P0[:, 1, 1] = calib.gyro_var_b / calib.n_samples
+    return r_meas, P0
+
+
+def accel_noise(calib: Calibration, settings: AccelKfSettings) -> tuple[FloatArray, FloatArray]:
+    """R = k cov(a_i) of eq. (11) per world axis and the initial covariance blocks (3, 3, 3)."""
+    rot0 = euler_to_matrix(calib.euler0_rad)
+    var_w = (rot0**2) @ calib.accel_var_b
+    P0 = np.zeros((3, 3, 3))
+    P0[:, 2, 2] = var_w / calib.n_samples
+    return settings.r_factor * var_w, P0
+
+
+def initial_gyro_state(calib: Calibration, settings: GyroKfSettings) -> FloatArray:
+    """Gyro filter state before the first sample: levelled angles, zero residual bias."""
+    state = np.zeros(GYRO_STATE_SIZE)
+    state[G_ANGLE : G_ANGLE + 3] = calib.euler0_rad
+    _r, P0 = gyro_noise(calib, settings)
+    for i in range(3):
+        state[G_P + 3 * i : G_P + 3 * i + 3] = (P0[i, 0, 0], P0[i, 0, 1], P0[i, 1, 1])
+    return state
+
+
+def initial_accel_state(calib: Calibration, settings: AccelKfSettings) -> FloatArray:
+    """Accelerometer filter state before the first sample: at the origin, at rest, zero bias."""
+    state = np.zeros(ACCEL_STATE_SIZE)
+    _r, P0 = accel_noise(calib, settings)
+    for i in range(3):
+        state[A_P + 6 * i : A_P + 6 * i + 6] = P0[i][np.triu_indices(3)]
+    state[A_BIAS : A_BIAS + 3] = 0.0
+    return state
+
+
+def gyro_filter(
+    t_s: FloatArray,
+    rate_b: FloatArray,
+    tilt_meas: FloatArray,
+    stationary: BoolArray,
+    calib: Calibration,
+    settings: GyroKfSettings,
+    *,
+    use_updates: bool,
+    state: FloatArray | None = None,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Run the three gyro filters; return Euler angles (n, 3), bias states (n, 3), final state."""
+    n = t_s.size
+    st = initial_gyro_state(calib, settings) if state is None else state.copy()
+    r_meas, _P0 = gyro_noise(calib, settings)
+    euler = np.empty((n, 3))
+    bias = np.empty((n, 3))
+    gyro_kf_kernel(
+        np.ascontiguousarray(t_s),
+        np.ascontiguousarray(rate_b),
+        np.ascontiguousarray(tilt_meas),
+        np.ascontiguousarray(stationary),
+        use_updates,
+        settings.tilt_source == "gravity",
+        settings.gamma,
+        r_meas,
+        st,
+        euler,
+        bias,
+    )
+    return euler, bias, st
+
+
+def accel_filter(
+    t_s: FloatArray,
+    accel_w: FloatArray,
+    stationary: BoolArray,
+    calib: Calibration,
+    settings: AccelKfSettings,
+    *,
+    use_updates: bool,
+    state: FloatArray | None = None,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Run the three accelerometer filters; return position, velocity, bias (each (n, 3)), state."""
+    n = t_s.size
+    st = initial_accel_state(calib, settings) if state is None else state.copy()
+    r_pos, _P0 = accel_noise(calib, settings)
+    pos = np.empty((n, 3))
+    vel = np.empty((n, 3))
+    bias = np.empty((n, 3))
+    accel_kf_kernel(
+        np.ascontiguousarray(t_s),
+        np.ascontiguousarray(accel_w),
+        np.ascontiguousarray(stationary),
+        use_updates,
+        settings.beta,
+        r_pos,
+        settings.zupt_std_mps**2,
+        st,
+        pos,
+        vel,
+        bias,
+    )
+    return pos, vel, bias, st

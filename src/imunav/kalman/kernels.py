@@ -1,0 +1,237 @@
+"""Fast numba kernels of the per-axis filters, written as scalar code.
+
+One kernel serves batch and streaming: the filter state lives in a flat float64 array that the
+kernel reads and writes, so a log can be processed in one call or chunk by chunk with identical
+numbers. :mod:`imunav.kalman.reference` holds the plain matrix-form loop these are tested against.
+
+State layouts (indices into the state array):
+
+gyro  : t_prev, started, was_stationary, angle[3], bias[3], P[3 x (p00, p01, p11)], held[3]
+accel : t_prev, started, was_stationary, pos[3], vel[3], bias[3], P[3 x (6 upper-triangular)], held[3]
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from imunav._numba import kernel
+
+G_T, G_STARTED, G_WAS_STILL = 0, 1, 2
+G_ANGLE, G_BIAS, G_P, G_HELD = 3, 6, 9, 18
+GYRO_STATE_SIZE = 21
+
+A_T, A_STARTED, A_WAS_STILL = 0, 1, 2
+A_POS, A_VEL, A_BIAS, A_P, A_HELD = 3, 6, 9, 12, 30
+ACCEL_STATE_SIZE = 33
+
+TWO_PI = 2.0 * math.pi
+
+
+@kernel
+def _wrap(a: float) -> float:
+    return (a + math.pi) % TWO_PI - math.pi
+
+
+@kernel
+def _euler_rates(
+    roll: float, pitch: float, p: float, q: float, r: float
+) -> tuple[float, float, float]:
+    """Body rates -> (roll, pitch, yaw) rates for rot_wb = Rz Ry Rx (see frames.body_rates_to_euler_rates)."""
+    sr = math.sin(roll)
+    cr = math.cos(roll)
+    cp = math.cos(pitch)
+    tp = math.tan(pitch)
+    qr = q * sr + r * cr
+    return p + qr * tp, q * cr - r * sr, qr / cp
+
+
+@kernel
+def gyro_kf_kernel(
+    t_s: NDArray[np.float64],
+    rate_b: NDArray[np.float64],
+    tilt_meas: NDArray[np.float64],
+    stationary: NDArray[np.bool_],
+    use_updates: bool,
+    tilt_from_gravity: bool,
+    gamma: float,
+    r_meas: NDArray[np.float64],
+    state: NDArray[np.float64],
+    euler_out: NDArray[np.float64],
+    bias_out: NDArray[np.float64],
+) -> None:
+    """Gyro filters of paper eq. (4)-(7) on the three Euler axes, sample by sample.
+
+    ``rate_b`` (n, 3) are calibrated body rates; the filter input u is their Euler-angle rate
+    (midpoint rule), so the per-axis model stays right when several axes turn. ``tilt_meas``
+    (n, 2) are the roll, pitch of the gravity direction, used while stationary when
+    ``tilt_from_gravity``. ``state`` is updated in place; outputs are written per sample.
+    """
+    n = t_s.shape[0]
+    for k in range(n):
+        t = t_s[k]
+        if state[G_STARTED] > 0.0:
+            dt = t - state[G_T]
+            p = rate_b[k, 0]
+            q = rate_b[k, 1]
+            r = rate_b[k, 2]
+            a0 = state[G_ANGLE]
+            a1 = state[G_ANGLE + 1]
+            b0 = state[G_BIAS]
+            b1 = state[G_BIAS + 1]
+            b2 = state[G_BIAS + 2]
+            u0, u1, _u2 = _euler_rates(a0, a1, p, q, r)
+            m0 = a0 + 0.5 * dt * (u0 - b0)
+            m1 = a1 + 0.5 * dt * (u1 - b1)
+            u0, u1, u2 = _euler_rates(m0, m1, p, q, r)
+            # paper eq. (4): chi_{k+1} = A chi_k + B u_k, per axis
+            state[G_ANGLE] = a0 + dt * (u0 - b0)
+            state[G_ANGLE + 1] = a1 + dt * (u1 - b1)
+            state[G_ANGLE + 2] = _wrap(state[G_ANGLE + 2] + dt * (u2 - b2))
+            for i in range(3):
+                j = G_P + 3 * i
+                p00 = state[j]
+                p01 = state[j + 1]
+                p11 = state[j + 2]
+                # P = A P A^T + Q, Q = gamma I (paper eq. 6)
+                state[j] = p00 - 2.0 * dt * p01 + dt * dt * p11 + gamma
+                state[j + 1] = p01 - dt * p11
+                state[j + 2] = p11 + gamma
+        else:
+            state[G_STARTED] = 1.0
+        state[G_T] = t
+        still = use_updates and stationary[k]
+        if still:
+            if state[G_WAS_STILL] == 0.0:
+                for i in range(3):
+                    state[G_HELD + i] = state[G_ANGLE + i]
+            for i in range(3):
+                if tilt_from_gravity and i < 2:
+                    z = tilt_meas[k, i]
+                else:
+                    z = state[G_HELD + i]
+                # paper eq. (5): y = C chi + v, C = [1, 0]; R = cov(omega_i) (eq. 7)
+                y = _wrap(z - state[G_ANGLE + i])
+                j = G_P + 3 * i
+                p00 = state[j]
+                p01 = state[j + 1]
+                p11 = state[j + 2]
+                s = p00 + r_meas[i]
+                k0 = p00 / s
+                k1 = p01 / s
+                state[G_ANGLE + i] += k0 * y
+                state[G_BIAS + i] += k1 * y
+                state[j] = (1.0 - k0) * p00
+                state[j + 1] = (1.0 - k0) * p01
+                state[j + 2] = p11 - k1 * p01
+            state[G_ANGLE + 2] = _wrap(state[G_ANGLE + 2])
+        state[G_WAS_STILL] = 1.0 if still else 0.0
+        for i in range(3):
+            euler_out[k, i] = state[G_ANGLE + i]
+            bias_out[k, i] = state[G_BIAS + i]
+
+
+@kernel
+def _update3(state: NDArray[np.float64], x0: int, p0: int, j: int, z: float, r: float) -> None:
+    """Scalar measurement of state component j (H = e_j) of a 3-state filter, in place.
+
+    P is stored as its upper triangle (00, 01, 02, 11, 12, 22) at ``p0``.
+    """
+    P = np.empty((3, 3))
+    idx = p0
+    for a in range(3):
+        for b in range(a, 3):
+            P[a, b] = state[idx]
+            P[b, a] = state[idx]
+            idx += 1
+    s = P[j, j] + r
+    y = z - state[x0 + 3 * j]
+    K0 = P[0, j] / s
+    K1 = P[1, j] / s
+    K2 = P[2, j] / s
+    state[x0] += K0 * y
+    state[x0 + 3] += K1 * y
+    state[x0 + 6] += K2 * y
+    idx = p0
+    for a in range(3):
+        Ka = K0 if a == 0 else (K1 if a == 1 else K2)
+        for b in range(a, 3):
+            state[idx] = P[a, b] - Ka * P[j, b]
+            idx += 1
+
+
+@kernel
+def accel_kf_kernel(
+    t_s: NDArray[np.float64],
+    accel_w: NDArray[np.float64],
+    stationary: NDArray[np.bool_],
+    use_updates: bool,
+    beta: float,
+    r_pos: NDArray[np.float64],
+    r_zupt: float,
+    state: NDArray[np.float64],
+    pos_out: NDArray[np.float64],
+    vel_out: NDArray[np.float64],
+    bias_out: NDArray[np.float64],
+) -> None:
+    """Accelerometer filters of paper eq. (8)-(11) on the three world axes, sample by sample.
+
+    ``accel_w`` (n, 3) is the gravity-free world acceleration (the filter input u). While
+    stationary, each axis measures the position held since the period began (R = ``r_pos``) and
+    zero velocity (R = ``r_zupt``).
+    """
+    n = t_s.shape[0]
+    for k in range(n):
+        t = t_s[k]
+        if state[A_STARTED] > 0.0:
+            dt = t - state[A_T]
+            h = 0.5 * dt * dt
+            for i in range(3):
+                u = accel_w[k, i]
+                pi = state[A_POS + i]
+                vi = state[A_VEL + i]
+                bi = state[A_BIAS + i]
+                # paper eq. (8): zeta_{k+1} = D zeta_k + F u_k
+                state[A_POS + i] = pi + dt * vi - h * bi + h * u
+                state[A_VEL + i] = vi - dt * bi + dt * u
+                # P = D P D^T + beta I (paper eq. 10)
+                j = A_P + 6 * i
+                p00 = state[j]
+                p01 = state[j + 1]
+                p02 = state[j + 2]
+                p11 = state[j + 3]
+                p12 = state[j + 4]
+                p22 = state[j + 5]
+                # rows of D P
+                m00 = p00 + dt * p01 - h * p02
+                m01 = p01 + dt * p11 - h * p12
+                m02 = p02 + dt * p12 - h * p22
+                m11 = p11 - dt * p12
+                m12 = p12 - dt * p22
+                # (D P) D^T, upper triangle
+                state[j] = m00 + dt * m01 - h * m02 + beta
+                state[j + 1] = m01 - dt * m02
+                state[j + 2] = m02
+                state[j + 3] = m11 - dt * m12 + beta
+                state[j + 4] = m12
+                state[j + 5] = p22 + beta
+        else:
+            state[A_STARTED] = 1.0
+        state[A_T] = t
+        still = use_updates and stationary[k]
+        if still:
+            if state[A_WAS_STILL] == 0.0:
+                for i in range(3):
+                    state[A_HELD + i] = state[A_POS + i]
+            for i in range(3):
+                # paper eq. (9): z = H zeta + e, H = [1, 0, 0]; R = k cov(a_i) (eq. 11)
+                _update3(state, A_POS + i, A_P + 6 * i, 0, state[A_HELD + i], r_pos[i])
+                # ZVC on velocity (§2.3: "velocity = 0" at rest) as a measurement
+                _update3(state, A_POS + i, A_P + 6 * i, 1, 0.0, r_zupt)
+        state[A_WAS_STILL] = 1.0 if still else 0.0
+        for i in range(3):
+            pos_out[k, i] = state[A_POS + i]
+            vel_out[k, i] = state[A_VEL + i]
+            bias_out[k, i] = state[A_BIAS + i]

@@ -1,0 +1,57 @@
+"""Navigation methods registered by name, side by side (``--method`` in the CLI).
+
+Each method is a set of switches over the same stages, so the pipeline reads the same for all:
+
+=========  =========================================================================
+raw        calibrated strapdown integration (exact rotation increments), no filtering
+lpf        the paper's low-pass baseline: Butterworth on gyro and accel, then as raw
+kf         the paper's per-axis Kalman filters, no stationary compensation (predict only)
+kf-zvc     the full paper method: filters + stationary detection (Alg. 1) + ZVC (Alg. 2)
+           + offline linear detrending (default)
+=========  =========================================================================
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from imunav.errors import SettingsError
+
+
+@dataclass(frozen=True)
+class Method:
+    """Which stages a method runs."""
+
+    name: str
+    description: str
+    lowpass: bool = False
+    kalman: bool = False
+    zvc: bool = False
+    detrend: bool = False
+
+
+METHODS: dict[str, Method] = {
+    m.name: m
+    for m in (
+        Method("raw", "calibrated strapdown integration, no filtering"),
+        Method("lpf", "low-pass filtered strapdown integration (the paper's baseline)", lowpass=True),
+        Method("kf", "per-axis Kalman filters without stationary compensation", kalman=True),
+        Method(
+            "kf-zvc",
+            "per-axis Kalman filters + stationary detection + ZVC + linear detrending (the paper)",
+            kalman=True,
+            zvc=True,
+            detrend=True,
+        ),
+    )
+}
+
+DEFAULT_METHOD = "kf-zvc"
+
+
+def get_method(name: str) -> Method:
+    """The method called ``name``; SettingsError lists the known ones otherwise."""
+    try:
+        return METHODS[name]
+    except KeyError:
+        raise SettingsError(f"unknown method {name!r}; choose one of {', '.join(METHODS)}") from None
