@@ -1,0 +1,671 @@
+"""Evaluation of a trajectory against ground truth: association, alignment, metrics.
+
+Stages, in order (one function each)
+    1. time association  :func:`associate` - truth interpolated onto the trajectory's times over the
+       time overlap only (positions linearly, attitude by scipy ``Slerp``);
+    2. frame alignment   :func:`align` - ``"origin-yaw"`` (default), ``"se3"`` (Umeyama, no scale)
+       or ``"none"``; the truth is moved into *our* world frame, never the other way round;
+    3. metrics           :func:`evaluate` - end-point error, the paper's per-axis accuracy, RMSE and
+       ATE, attitude RMSE, error over time, drift after fixed horizons, gyro-bias error.
+
+Why "origin-yaw" is the default: an IMU-only navigator defines its own world frame (origin at the
+first sample, z up from gravity, yaw 0 along the sensor's initial heading). Roll and pitch are
+observable from gravity, so a tilt error is a real error and must not be aligned away; position
+origin and yaw are conventions, so they are aligned, once, at the first associated sample.
+``"se3"`` (a least-squares rotation + translation over the whole run) also hides tilt and heading
+drift and is reported for comparison with visual-inertial benchmarks only.
+
+Attitude error convention: ``rot_err = rot_wb_ours @ rot_wb_truth.T`` as a rotation vector in the
+world frame, ``e = (e_x, e_y, e_z)``. ``e_x, e_y`` (about world x, y) are the tilt errors ("roll /
+pitch" in the table; equal to the roll and pitch differences when level at yaw 0), ``e_z`` is the
+heading error ("yaw"). This is wrapped by construction (|e| <= 180 deg) and does not blow up near
+pitch +-90 deg as Euler-angle differences do (EuRoC's IMU is mounted with x up, pitch ~ -70 deg).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, get_args
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation, Slerp
+
+from imunav.errors import EvaluationError
+from imunav.frames import euler_to_rotation
+from imunav.records import FloatArray, GroundTruth, Trajectory
+
+Alignment = Literal["origin-yaw", "se3", "none"]
+ALIGNMENTS: tuple[str, ...] = get_args(Alignment)
+
+#: Default horizons of the drift metric, s.
+DEFAULT_HORIZONS_S: tuple[float, ...] = (1.0, 5.0, 10.0, 30.0)
+#: Per-axis true displacement below which the paper's accuracy % is undefined (None), m.
+ACCURACY_MIN_DISPLACEMENT_M = 0.1
+#: Truth path length below which the end-point error is not given in % of it, m.
+MIN_PATH_LENGTH_M = 1e-3
+
+
+def _readonly(arr: NDArray[Any]) -> FloatArray:
+    out = np.array(arr, dtype=np.float64, copy=True)
+    out.flags.writeable = False
+    return out
+
+
+def _rotation_from_wxyz(quat_wxyz: FloatArray) -> Rotation:
+    return Rotation.from_quat(np.asarray(quat_wxyz, dtype=np.float64), scalar_first=True)
+
+
+def _vec3(x: FloatArray) -> tuple[float, float, float]:
+    a = np.asarray(x, dtype=np.float64).reshape(3)
+    return (float(a[0]), float(a[1]), float(a[2]))
+
+
+# --------------------------------------------------------------------------------------------------
+# 1. time association
+# --------------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class Association:
+    """Trajectory samples inside the truth's time range, with the truth interpolated onto them.
+
+    Attributes
+    ----------
+    index : (m,) int
+        Indices of the trajectory samples used.
+    t_s : (m,)
+        Their times, s (the log's clock).
+    pos_w_m : (m, 3)
+        Our positions, world frame, m.
+    rot_wb : Rotation, length m
+        Our attitude.
+    truth_pos_m : (m, 3)
+        Truth positions interpolated linearly, truth frame, m.
+    truth_rot : Rotation or None
+        Truth attitude interpolated by Slerp, or None when the truth has none.
+    """
+
+    index: NDArray[np.intp]
+    t_s: FloatArray
+    pos_w_m: FloatArray
+    rot_wb: Rotation
+    truth_pos_m: FloatArray
+    truth_rot: Rotation | None
+
+
+def _range(t: FloatArray) -> str:
+    return f"{t[0]:.6f}..{t[-1]:.6f} s"
+
+
+def associate(traj: Trajectory, truth: GroundTruth) -> Association:
+    """Interpolate ``truth`` onto the trajectory's times over their time overlap.
+
+    Raises
+    ------
+    EvaluationError
+        Fewer than 2 trajectory samples fall inside the truth's time range (the message names both).
+    """
+    t = traj.t_s
+    lo_t, hi_t = truth.t_s[0], truth.t_s[-1]
+    index = np.flatnonzero((t >= lo_t) & (t <= hi_t))
+    if index.size < 2:
+        raise EvaluationError(
+            f"no time overlap between the trajectory ({_range(t)}) and the ground truth "
+            f"({_range(truth.t_s)}); are both in the same clock (log time, not time from start)?"
+        )
+    tt = t[index]
+    truth_pos = np.stack([np.interp(tt, truth.t_s, truth.pos_w_m[:, k]) for k in range(3)], axis=1)
+    truth_rot = None
+    if truth.quat_wxyz is not None:
+        if truth.t_s.size < 2:
+            raise EvaluationError("ground truth attitude needs at least 2 samples to interpolate")
+        truth_rot = Slerp(truth.t_s, _rotation_from_wxyz(truth.quat_wxyz))(tt)
+    return Association(
+        index=index,
+        t_s=_readonly(tt),
+        pos_w_m=_readonly(traj.pos_w_m[index]),
+        rot_wb=euler_to_rotation(traj.euler_rad[index]),
+        truth_pos_m=_readonly(truth_pos),
+        truth_rot=truth_rot,
+    )
+
+
+# --------------------------------------------------------------------------------------------------
+# 2. alignment
+# --------------------------------------------------------------------------------------------------
+
+
+def yaw_offset(rot_ours: Rotation, rot_truth: Rotation) -> FloatArray:
+    """Rotation angle(s) ``d`` about world z that best map truth attitude onto ours, rad.
+
+    ``Rz(d)`` maximises ``trace(Rz(d).T @ rot_ours @ rot_truth.T)`` (closed form
+    ``d = atan2(M10 - M01, M00 + M11)``); when roll and pitch agree it is exactly the yaw
+    difference, and unlike an Euler-yaw difference it stays defined near pitch +-90 deg.
+    Shape () for single rotations, (n,) for stacks.
+    """
+    m = np.asarray((rot_ours * rot_truth.inv()).as_matrix(), dtype=np.float64)
+    return np.asarray(np.arctan2(m[..., 1, 0] - m[..., 0, 1], m[..., 0, 0] + m[..., 1, 1]), dtype=np.float64)
+
+
+def umeyama(src_m: FloatArray, dst_m: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Least-squares rigid alignment (rotation + translation, no scale; Umeyama 1991).
+
+    Parameters
+    ----------
+    src_m, dst_m : (n, 3)
+        Corresponding points, m.
+
+    Returns
+    -------
+    rot : (3, 3)
+        Proper rotation (det +1).
+    trans_m : (3,)
+        Such that ``rot @ src + trans`` best matches ``dst`` (sum of squared distances).
+
+    Raises
+    ------
+    EvaluationError
+        Fewer than 3 points, or points on (nearly) one line: the rotation is not determined.
+    """
+    src = np.asarray(src_m, dtype=np.float64)
+    dst = np.asarray(dst_m, dtype=np.float64)
+    if src.shape != dst.shape or src.ndim != 2 or src.shape[1] != 3:
+        raise ValueError(f"expected two (n, 3) point sets, got {src.shape} and {dst.shape}")
+    if src.shape[0] < 3:
+        raise EvaluationError(f"se3 alignment needs at least 3 points, got {src.shape[0]}")
+    mu_s, mu_d = src.mean(axis=0), dst.mean(axis=0)
+    cov = (dst - mu_d).T @ (src - mu_s) / src.shape[0]
+    u, s, vt = np.linalg.svd(cov)
+    if s[1] <= 1e-12 * max(s[0], 1e-300):
+        raise EvaluationError(
+            "se3 alignment is undetermined: the trajectory is (nearly) a point or a straight line; "
+            "use alignment='origin-yaw'"
+        )
+    sign = np.ones(3)
+    sign[2] = np.sign(np.linalg.det(u) * np.linalg.det(vt)) or 1.0
+    rot = u @ np.diag(sign) @ vt
+    return np.asarray(rot, dtype=np.float64), np.asarray(mu_d - rot @ mu_s, dtype=np.float64)
+
+
+@dataclass(frozen=True, eq=False)
+class Aligned:
+    """Truth moved into our world frame: ``p' = rot @ p + trans``, ``rot_wb' = rot * rot_wb``."""
+
+    alignment: str
+    note: str
+    rot: FloatArray
+    trans_m: FloatArray
+    truth_pos_m: FloatArray
+    truth_rot: Rotation | None
+
+
+def align(assoc: Association, alignment: Alignment = "origin-yaw") -> Aligned:
+    """Align the associated truth to our world frame.
+
+    ``origin-yaw``: translation and a rotation about world z only, so that at the first associated
+    sample the truth's position equals ours and its yaw equals ours (:func:`yaw_offset`). Without
+    truth attitude only the origin is aligned (said in ``note``).
+    ``se3``: :func:`umeyama` over all associated positions (attitude rotated with it).
+    ``none``: the truth as given.
+    """
+    if alignment not in ALIGNMENTS:
+        raise ValueError(f"alignment must be one of {', '.join(ALIGNMENTS)}, got {alignment!r}")
+    note = ""
+    if alignment == "none":
+        rot, trans = np.eye(3), np.zeros(3)
+    elif alignment == "se3":
+        rot, trans = umeyama(assoc.truth_pos_m, assoc.pos_w_m)
+        note = "Umeyama rotation+translation of positions (hides tilt and heading drift)"
+    else:
+        if assoc.truth_rot is None:
+            d = 0.0
+            note = "truth has no attitude: origin aligned, yaw not"
+        else:
+            d = float(yaw_offset(assoc.rot_wb[0], assoc.truth_rot[0]))
+            note = f"yaw offset {np.degrees(d):.3f} deg"
+        rot = np.asarray(Rotation.from_euler("z", d).as_matrix(), dtype=np.float64)
+        trans = assoc.pos_w_m[0] - rot @ assoc.truth_pos_m[0]
+    pos = assoc.truth_pos_m @ rot.T + trans
+    truth_rot = None if assoc.truth_rot is None else Rotation.from_matrix(rot) * assoc.truth_rot
+    return Aligned(
+        alignment=alignment,
+        note=note,
+        rot=_readonly(rot),
+        trans_m=_readonly(trans),
+        truth_pos_m=_readonly(pos),
+        truth_rot=truth_rot,
+    )
+
+
+# --------------------------------------------------------------------------------------------------
+# 3. metrics
+# --------------------------------------------------------------------------------------------------
+
+
+def paper_accuracy_pct(
+    estimated_m: float, true_m: float, min_true_m: float = ACCURACY_MIN_DISPLACEMENT_M
+) -> float | None:
+    """The paper's accuracy of a final displacement, ``100 (1 - |est - true| / |true|)``, %.
+
+    paper Table 1: 1.9625 m for 2 m -> 98.12 %; 0.9624 m for 1 m -> 96.24 %. None where
+    ``|true| < min_true_m`` (the ratio is undefined or meaningless); may be negative when the
+    error exceeds the true displacement (not clipped).
+    """
+    if abs(true_m) < min_true_m:
+        return None
+    return 100.0 * (1.0 - abs(estimated_m - true_m) / abs(true_m))
+
+
+@dataclass(frozen=True)
+class DriftStat:
+    """Dead-reckoning drift over ``horizon_s`` from windows re-initialised to the truth.
+
+    Attributes
+    ----------
+    horizon_s : float
+    step_s : float
+        Spacing of the window starts, s.
+    n_windows : int
+    median_m, p90_m : float
+        Median and 90th percentile of the 3-D drift, m.
+    median_horizontal_m, p90_horizontal_m : float
+        The same for the horizontal (x, y) drift, m.
+    """
+
+    horizon_s: float
+    step_s: float
+    n_windows: int
+    median_m: float
+    p90_m: float
+    median_horizontal_m: float
+    p90_horizontal_m: float
+
+
+def drift_windows(
+    t_s: FloatArray,
+    pos_w_m: FloatArray,
+    truth_pos_m: FloatArray,
+    yaw_err_rad: FloatArray | None,
+    *,
+    horizon_s: float,
+    step_s: float,
+) -> FloatArray:
+    """Drift vectors (k, 3), m, of windows ``[t_i, t_i + horizon_s]`` starting every ``step_s``.
+
+    For each window our position change minus the truth's, after rotating ours by ``-yaw_err``
+    at the window start (the heading error accumulated before the window is removed, as if the
+    attitude had been re-initialised to the truth there; tilt is not, it is observable):
+    ``Rz(-d_i) (p(t_i + h) - p(t_i)) - (p_true(t_i + h) - p_true(t_i))``. The velocity is not
+    re-initialised, so a constant velocity error ``v`` gives ``|v| h``. Ends are interpolated
+    linearly. Empty (0, 3) when the overlap is shorter than the horizon.
+    """
+    if not horizon_s > 0 or not step_s > 0:
+        raise ValueError(f"horizon_s and step_s must be > 0, got {horizon_s}, {step_s}")
+    t0, t1 = float(t_s[0]), float(t_s[-1])
+    starts_t = np.arange(t0, t1 - horizon_s + 1e-9, step_s)
+    if starts_t.size == 0:
+        return np.zeros((0, 3))
+    i0 = np.minimum(np.searchsorted(t_s, starts_t - 1e-12), t_s.size - 1)
+    ts, te = t_s[i0], t_s[i0] + horizon_s
+    keep = te <= t1 + 1e-9
+    i0, ts, te = i0[keep], ts[keep], np.minimum(te[keep], t1)
+
+    def at(x: FloatArray, tq: FloatArray) -> FloatArray:
+        return np.stack([np.interp(tq, t_s, x[:, k]) for k in range(3)], axis=1)
+
+    d_ours = at(pos_w_m, te) - pos_w_m[i0]
+    d_true = at(truth_pos_m, te) - truth_pos_m[i0]
+    if yaw_err_rad is not None:
+        back = Rotation.from_euler("z", -yaw_err_rad[i0][:, None])
+        d_ours = np.asarray(back.apply(d_ours), dtype=np.float64)
+    return np.asarray(d_ours - d_true, dtype=np.float64)
+
+
+def _rms(x: FloatArray, axis: int | None = 0) -> FloatArray:
+    return np.asarray(np.sqrt(np.mean(np.square(x), axis=axis)), dtype=np.float64)
+
+
+Vec3 = tuple[float, float, float]
+OptVec3 = tuple[float | None, float | None, float | None]
+
+
+@dataclass(frozen=True, eq=False)
+class EvaluationReport:
+    """Metrics of one trajectory against one ground truth (SI units unless the name says so).
+
+    Attributes
+    ----------
+    method, alignment, alignment_note : str
+        The navigation method, the alignment used and what it did.
+    truth_source : str
+        ``truth.meta["source"]`` when given.
+    t_start_s, t_end_s : float
+        The associated time span (log clock), s; ``n_samples`` trajectory samples in it.
+    truth_path_length_m : float
+        Length of the (interpolated) truth path over the span, m.
+    end_point_error_m : float
+        |our final position - aligned truth final position|, m.
+    end_point_error_pct : float or None
+        The same in % of ``truth_path_length_m`` (None for a path shorter than 1 mm).
+    final_displacement_m, true_displacement_m : (3,)
+        Final minus first position over the span, ours and the aligned truth's, world frame, m.
+    accuracy_pct : (3,) of float or None
+        paper's accuracy per world axis (:func:`paper_accuracy_pct`), None where the true
+        displacement is below ``accuracy_min_m``.
+    pos_rmse_m : (3,)
+        RMSE of the position error per world axis, m. ``ate_m`` is the RMSE of the 3-D error.
+    att_rmse_deg : (3,) or None
+        RMSE of the attitude error about world x, y, z ("roll", "pitch", "yaw"), deg.
+    tilt_rmse_deg, att_total_rmse_deg : float or None
+        RMSE of the tilt error (sqrt(e_x^2 + e_y^2)) and of the whole error angle |e|, deg.
+    final_att_err_deg : (3,) or None
+        Attitude error at the last sample, deg.
+    drift : tuple of DriftStat
+        One entry per horizon that fits in the span; ``skipped_horizons_s`` lists the others.
+    gyro_bias_rmse_b_radps, gyro_bias_final_err_b_radps : (3,) or None
+        Where both sides have gyro biases: RMSE and final value of ours minus true, body frame.
+    t_s : (m,)
+        Times of the series, s. ``pos_err_w_m`` (m, 3): ours minus aligned truth, m;
+        ``att_err_deg`` (m, 3) or None: world-frame rotation-vector error, deg.
+    """
+
+    method: str
+    alignment: str
+    alignment_note: str
+    truth_source: str
+    t_start_s: float
+    t_end_s: float
+    n_samples: int
+    truth_path_length_m: float
+    end_point_error_m: float
+    end_point_error_pct: float | None
+    final_displacement_m: Vec3
+    true_displacement_m: Vec3
+    accuracy_pct: OptVec3
+    pos_rmse_m: Vec3
+    ate_m: float
+    att_rmse_deg: Vec3 | None
+    tilt_rmse_deg: float | None
+    att_total_rmse_deg: float | None
+    final_att_err_deg: Vec3 | None
+    drift: tuple[DriftStat, ...]
+    skipped_horizons_s: tuple[float, ...]
+    gyro_bias_rmse_b_radps: Vec3 | None
+    gyro_bias_final_err_b_radps: Vec3 | None
+    alignment_rot: FloatArray = field(repr=False)
+    alignment_trans_m: FloatArray = field(repr=False)
+    t_s: FloatArray = field(repr=False)
+    pos_err_w_m: FloatArray = field(repr=False)
+    att_err_deg: FloatArray | None = field(repr=False)
+
+    @property
+    def duration_s(self) -> float:
+        """Length of the associated span, s."""
+        return self.t_end_s - self.t_start_s
+
+    def drift_at(self, horizon_s: float) -> DriftStat | None:
+        """The drift entry of ``horizon_s``, or None when it was skipped."""
+        for d in self.drift:
+            if abs(d.horizon_s - horizon_s) < 1e-9:
+                return d
+        return None
+
+    def as_dict(self, *, series: bool = False) -> dict[str, Any]:
+        """Plain-Python view (floats, lists, None) for JSON; the time series only when ``series``."""
+        out: dict[str, Any] = {
+            "method": self.method,
+            "alignment": self.alignment,
+            "alignment_note": self.alignment_note,
+            "truth_source": self.truth_source,
+            "t_start_s": self.t_start_s,
+            "t_end_s": self.t_end_s,
+            "duration_s": self.duration_s,
+            "n_samples": self.n_samples,
+            "truth_path_length_m": self.truth_path_length_m,
+            "end_point_error_m": self.end_point_error_m,
+            "end_point_error_pct": self.end_point_error_pct,
+            "final_displacement_m": list(self.final_displacement_m),
+            "true_displacement_m": list(self.true_displacement_m),
+            "accuracy_pct": list(self.accuracy_pct),
+            "pos_rmse_m": list(self.pos_rmse_m),
+            "ate_m": self.ate_m,
+            "att_rmse_deg": None if self.att_rmse_deg is None else list(self.att_rmse_deg),
+            "tilt_rmse_deg": self.tilt_rmse_deg,
+            "att_total_rmse_deg": self.att_total_rmse_deg,
+            "final_att_err_deg": None if self.final_att_err_deg is None else list(self.final_att_err_deg),
+            "drift": [vars(d).copy() for d in self.drift],
+            "skipped_horizons_s": list(self.skipped_horizons_s),
+            "gyro_bias_rmse_b_radps": (
+                None if self.gyro_bias_rmse_b_radps is None else list(self.gyro_bias_rmse_b_radps)
+            ),
+            "gyro_bias_final_err_b_radps": (
+                None if self.gyro_bias_final_err_b_radps is None else list(self.gyro_bias_final_err_b_radps)
+            ),
+            "alignment_rot": self.alignment_rot.tolist(),
+            "alignment_trans_m": self.alignment_trans_m.tolist(),
+        }
+        if series:
+            out["t_s"] = self.t_s.tolist()
+            out["pos_err_w_m"] = self.pos_err_w_m.tolist()
+            out["att_err_deg"] = None if self.att_err_deg is None else self.att_err_deg.tolist()
+        return out
+
+    def to_markdown(self) -> str:
+        """A short human-readable summary (two markdown tables)."""
+
+        def f(x: float | None, fmt: str = ".3f") -> str:
+            return "n/a" if x is None else format(x, fmt)
+
+        lines = [
+            f"**{self.method}** vs {self.truth_source or 'ground truth'}: "
+            f"{self.duration_s:.1f} s, {self.n_samples} samples, alignment `{self.alignment}`"
+            + (f" ({self.alignment_note})" if self.alignment_note else ""),
+            "",
+            "| metric | x | y | z | total |",
+            "|---|---|---|---|---|",
+            "| final displacement, ours (m) | "
+            + " | ".join(f(v) for v in self.final_displacement_m)
+            + f" | {f(float(np.linalg.norm(self.final_displacement_m)))} |",
+            "| final displacement, truth (m) | "
+            + " | ".join(f(v) for v in self.true_displacement_m)
+            + f" | {f(float(np.linalg.norm(self.true_displacement_m)))} |",
+            "| paper accuracy (%) | " + " | ".join(f(v, ".2f") for v in self.accuracy_pct) + " | |",
+            "| position RMSE (m) | "
+            + " | ".join(f(v) for v in self.pos_rmse_m)
+            + f" | ATE {f(self.ate_m)} |",
+        ]
+        if self.att_rmse_deg is not None:
+            lines.append(
+                "| attitude RMSE (deg, roll/pitch/yaw about world x/y/z) | "
+                + " | ".join(f(v, ".2f") for v in self.att_rmse_deg)
+                + f" | tilt {f(self.tilt_rmse_deg, '.2f')}, all {f(self.att_total_rmse_deg, '.2f')} |"
+            )
+        if self.gyro_bias_rmse_b_radps is not None:
+            lines.append(
+                "| gyro bias RMSE (deg/s, body) | "
+                + " | ".join(f(float(np.degrees(v)), ".4f") for v in self.gyro_bias_rmse_b_radps)
+                + " | |"
+            )
+        pct = f" ({f(self.end_point_error_pct, '.2f')} % of {self.truth_path_length_m:.2f} m)"
+        lines += [
+            "",
+            f"End-point error {self.end_point_error_m:.3f} m{pct if self.end_point_error_pct else ''}.",
+        ]
+        if self.drift:
+            lines += ["", "| horizon (s) | windows | median drift (m) | p90 drift (m) |", "|---|---|---|---|"]
+            lines += [
+                f"| {d.horizon_s:g} | {d.n_windows} | {d.median_m:.3f} | {d.p90_m:.3f} |" for d in self.drift
+            ]
+        if self.skipped_horizons_s:
+            skipped = ", ".join(f"{h:g} s" for h in self.skipped_horizons_s)
+            lines.append(f"Horizons longer than the span skipped: {skipped}.")
+        return "\n".join(lines) + "\n"
+
+
+def evaluate(
+    traj: Trajectory,
+    truth: GroundTruth,
+    *,
+    alignment: Alignment = "origin-yaw",
+    horizons_s: tuple[float, ...] = DEFAULT_HORIZONS_S,
+    drift_step_s: float | None = None,
+    accuracy_min_m: float = ACCURACY_MIN_DISPLACEMENT_M,
+) -> EvaluationReport:
+    """Compare a trajectory with ground truth.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        Our result, world frame of the package conventions.
+    truth : GroundTruth
+        Reference in its own world frame (z up), same clock as ``traj.t_s``.
+    alignment : {"origin-yaw", "se3", "none"}
+        How the truth is moved into our frame (see :func:`align`).
+    horizons_s : tuple of float
+        Drift horizons, s; those longer than the overlap are skipped (listed in the report).
+    drift_step_s : float, optional
+        Spacing of the drift windows' starts, s; default ``min(h / 2, 1 s)`` per horizon ``h``.
+    accuracy_min_m : float
+        Per-axis true displacement below which the paper's accuracy is None, m.
+
+    Raises
+    ------
+    EvaluationError
+        No time overlap, or an undetermined se3 alignment.
+    """
+    assoc = associate(traj, truth)
+    al = align(assoc, alignment)
+    pos, tpos, t = assoc.pos_w_m, al.truth_pos_m, assoc.t_s
+    err = pos - tpos
+
+    d_ours = pos[-1] - pos[0]
+    d_true = tpos[-1] - tpos[0]
+    path = float(np.sum(np.linalg.norm(np.diff(tpos, axis=0), axis=1)))
+    epe = float(np.linalg.norm(err[-1]))
+
+    att_err = att_rmse = final_att = None
+    tilt_rmse = total_rmse = None
+    yaw_err: FloatArray | None = None
+    if al.truth_rot is not None:
+        e = np.asarray((assoc.rot_wb * al.truth_rot.inv()).as_rotvec(), dtype=np.float64)
+        att_err = np.degrees(e)
+        att_rmse = _vec3(_rms(att_err))
+        final_att = _vec3(att_err[-1])
+        tilt_rmse = float(_rms(np.hypot(att_err[:, 0], att_err[:, 1]), axis=None))
+        total_rmse = float(_rms(np.linalg.norm(att_err, axis=1), axis=None))
+        yaw_err = yaw_offset(assoc.rot_wb, al.truth_rot)
+
+    drift: list[DriftStat] = []
+    skipped: list[float] = []
+    span = float(t[-1] - t[0])
+    for h in horizons_s:
+        step = drift_step_s if drift_step_s is not None else min(0.5 * h, 1.0)
+        dv = (
+            drift_windows(t, pos, tpos, yaw_err, horizon_s=float(h), step_s=step)
+            if h <= span + 1e-9
+            else np.zeros((0, 3))
+        )
+        if dv.shape[0] == 0:
+            skipped.append(float(h))
+            continue
+        n3, n2 = np.linalg.norm(dv, axis=1), np.hypot(dv[:, 0], dv[:, 1])
+        drift.append(
+            DriftStat(
+                horizon_s=float(h),
+                step_s=float(step),
+                n_windows=int(dv.shape[0]),
+                median_m=float(np.median(n3)),
+                p90_m=float(np.percentile(n3, 90)),
+                median_horizontal_m=float(np.median(n2)),
+                p90_horizontal_m=float(np.percentile(n2, 90)),
+            )
+        )
+
+    bias_rmse = bias_final = None
+    if traj.gyro_bias_b_radps is not None and truth.gyro_bias_b_radps is not None:
+        tb = np.stack([np.interp(t, truth.t_s, truth.gyro_bias_b_radps[:, k]) for k in range(3)], axis=1)
+        berr = traj.gyro_bias_b_radps[assoc.index] - tb
+        bias_rmse, bias_final = _vec3(_rms(berr)), _vec3(berr[-1])
+
+    return EvaluationReport(
+        method=traj.method,
+        alignment=al.alignment,
+        alignment_note=al.note,
+        truth_source=str(truth.meta.get("source", "")),
+        t_start_s=float(t[0]),
+        t_end_s=float(t[-1]),
+        n_samples=int(t.size),
+        truth_path_length_m=path,
+        end_point_error_m=epe,
+        end_point_error_pct=100.0 * epe / path if path >= MIN_PATH_LENGTH_M else None,
+        final_displacement_m=_vec3(d_ours),
+        true_displacement_m=_vec3(d_true),
+        accuracy_pct=(
+            paper_accuracy_pct(float(d_ours[0]), float(d_true[0]), accuracy_min_m),
+            paper_accuracy_pct(float(d_ours[1]), float(d_true[1]), accuracy_min_m),
+            paper_accuracy_pct(float(d_ours[2]), float(d_true[2]), accuracy_min_m),
+        ),
+        pos_rmse_m=_vec3(_rms(err)),
+        ate_m=float(_rms(np.linalg.norm(err, axis=1), axis=None)),
+        att_rmse_deg=att_rmse,
+        tilt_rmse_deg=tilt_rmse,
+        att_total_rmse_deg=total_rmse,
+        final_att_err_deg=final_att,
+        drift=tuple(drift),
+        skipped_horizons_s=tuple(skipped),
+        gyro_bias_rmse_b_radps=bias_rmse,
+        gyro_bias_final_err_b_radps=bias_final,
+        alignment_rot=al.rot,
+        alignment_trans_m=al.trans_m,
+        t_s=_readonly(t),
+        pos_err_w_m=_readonly(err),
+        att_err_deg=None if att_err is None else _readonly(att_err),
+    )
+
+
+def plot_errors(report: EvaluationReport, path: str | Path) -> Path:
+    """Write a PNG of the position (and attitude) error over time per world axis.
+
+    Parameters
+    ----------
+    report : EvaluationReport
+    path : str or Path
+        Output file (parent folders are created).
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
+    import matplotlib  # noqa: PLC0415 - optional heavy import, only when plotting
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    rows = 2 if report.att_err_deg is not None else 1
+    fig, axes = plt.subplots(rows, 1, figsize=(9, 3.2 * rows), sharex=True, squeeze=False)
+    t = report.t_s - report.t_s[0]
+    ax = axes[0, 0]
+    for k, name in enumerate("xyz"):
+        ax.plot(t, report.pos_err_w_m[:, k], label=name)
+    ax.plot(t, np.linalg.norm(report.pos_err_w_m, axis=1), "k--", lw=0.8, label="|e|")
+    ax.set_ylabel("position error (m)")
+    ax.set_title(f"{report.method} vs {report.truth_source or 'truth'} (alignment {report.alignment})")
+    ax.legend(loc="upper left", ncol=4)
+    ax.grid(alpha=0.3)
+    if report.att_err_deg is not None:
+        ax = axes[1, 0]
+        for k, name in enumerate(("roll (world x)", "pitch (world y)", "yaw (world z)")):
+            ax.plot(t, report.att_err_deg[:, k], label=name)
+        ax.set_ylabel("attitude error (deg)")
+        ax.legend(loc="upper left", ncol=3)
+        ax.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel(f"time from {report.t_start_s:.3f} s (s)")
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
