@@ -16,7 +16,7 @@ bias along gravity is absorbed (an IMU alone cannot separate the two).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -60,6 +60,10 @@ class StaticSettings:
             )
 
 
+#: Variance floor, (unit)^2: a clean simulated or coarsely quantised signal has zero variance at
+#: rest, which would make the filters' R = cov(.) zero and their innovations undefined.
+VARIANCE_FLOOR = 1e-12
+
 HOW_TO_GIVE = "give one with --static START:END (seconds), or static=(start_s, stop_s)"
 
 
@@ -72,9 +76,9 @@ def _stats(log: ImuLog, lo: int, hi: int) -> Calibration:
         stop_s=float(log.t_s[hi - 1]),
         n_samples=hi - lo,
         gyro_bias_b_radps=gyro.mean(axis=0),
-        gyro_var_b=gyro.var(axis=0, ddof=1),
+        gyro_var_b=np.maximum(gyro.var(axis=0, ddof=1), VARIANCE_FLOOR),
         accel_mean_b_mps2=accel_mean,
-        accel_var_b=accel.var(axis=0, ddof=1),
+        accel_var_b=np.maximum(accel.var(axis=0, ddof=1), VARIANCE_FLOOR),
         gravity_mps2=float(np.linalg.norm(accel_mean)),
         euler0_rad=level_from_specific_force(accel_mean),
     )
@@ -158,5 +162,5 @@ def calibrate(
             f"static period {start_s}:{stop_s} s holds {hi - lo} samples of a log spanning "
             f"{log.t_s[0]:.3f}..{log.t_s[-1]:.3f} s; need at least 10"
         )
-    _check_quiet(log, lo, hi, replace(settings), f"the given static period {start_s}:{stop_s} s")
+    _check_quiet(log, lo, hi, settings, f"the given static period {start_s}:{stop_s} s")
     return _stats(log, lo, hi)

@@ -49,7 +49,7 @@ def as_time_series(name: str, value: ArrayLike, *, strictly_increasing: bool = T
         if not np.all(steps > 0):
             k = int(np.argmax(steps <= 0)) + 1
             raise RecordError(
-                f"{name} must be strictly increasing: sample {k} has t={arr[k]!r} after t={arr[k - 1]!r}"
+                f"{name} must be strictly increasing: sample {k} has t={float(arr[k])} after t={float(arr[k - 1])}"
             )
     return _frozen(arr)
 
@@ -67,7 +67,7 @@ def as_mask(name: str, value: ArrayLike, n: int) -> BoolArray:
 def _check_finite(name: str, arr: FloatArray) -> None:
     if arr.size and not np.all(np.isfinite(arr)):
         bad = np.argwhere(~np.isfinite(arr))[0]
-        raise RecordError(f"{name} has a non-finite value ({arr[tuple(bad)]!r}) at index {tuple(int(i) for i in bad)}")
+        raise RecordError(f"{name} has a non-finite value ({float(arr[tuple(bad)])}) at index {tuple(int(i) for i in bad)}")
 
 
 def _frozen_meta(meta: Mapping[str, Any] | None) -> Mapping[str, Any]:

@@ -1,0 +1,202 @@
+"""The ``imunav`` command line: parses, calls the library, prints. Bad input -> one line, exit 2."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, TextIO
+
+from imunav import __version__
+from imunav.errors import ImuNavError, ImuNavWarning, SettingsError
+from imunav.methods import DEFAULT_METHOD, METHODS
+
+EXIT_BAD_INPUT = 2
+
+
+def _parse_static(text: str) -> tuple[float, float]:
+    try:
+        start, stop = (float(x) for x in text.split(":"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected START:END in seconds (e.g. 0:2), got {text!r}") from None
+    if not stop > start:
+        raise argparse.ArgumentTypeError(f"expected START < END, got {text!r}")
+    return start, stop
+
+
+def _add_input_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("input units and selection (when the file does not say)")
+    g.add_argument("--time-units", choices=("s", "ms", "us", "ns"), help="unit of the time column")
+    g.add_argument("--gyro-units", choices=("rad/s", "deg/s"), help="unit of the gyro columns")
+    g.add_argument("--accel-units", choices=("m/s2", "g"), help="unit of the accelerometer columns")
+    g.add_argument("--topic", help="ROS bag: the sensor_msgs/Imu topic (needed when there are several)")
+    g.add_argument("--multi-id", type=int, help="PX4 ULog: the sensor_combined instance")
+
+
+def _read(args: argparse.Namespace, path: str | Path | None = None) -> Any:
+    from imunav.readers import read
+
+    return read(
+        path if path is not None else args.input,
+        time_units=args.time_units,
+        gyro_units=args.gyro_units,
+        accel_units=args.accel_units,
+        topic=args.topic,
+        multi_id=args.multi_id,
+    )
+
+
+def _cmd_run(args: argparse.Namespace, out: TextIO) -> int:
+    from imunav.pipeline import navigate
+    from imunav.summary import format_summary, run_summary
+
+    log = _read(args)
+    traj = navigate(log, args.method, static=args.static, causal=args.causal)
+    summary = run_summary(log, traj)
+    print(format_summary(summary), file=out)
+    if args.output:
+        from imunav.writers import write
+
+        write(traj, args.output)
+        print(f"wrote      {args.output}", file=out)
+    if args.summary:
+        from imunav.writers import write_summary
+
+        write_summary(summary, args.summary)
+        print(f"wrote      {args.summary}", file=out)
+    if args.plot:
+        from imunav.report.plots import plot_run
+
+        paths = plot_run(log, traj, args.plot)
+        print(f"wrote      {len(paths)} figures in {args.plot}", file=out)
+    return 0
+
+
+def _cmd_methods(_args: argparse.Namespace, out: TextIO) -> int:
+    for m in METHODS.values():
+        print(f"{m.name:8s} {m.description}", file=out)
+    return 0
+
+
+def _cmd_simulate(args: argparse.Namespace, out: TextIO) -> int:
+    from imunav import sim
+
+    errors = sim.SensorErrors.clean() if args.clean else sim.SensorErrors()
+    log, truth = sim.simulate(args.scenario, rate_hz=args.rate, errors=errors, seed=args.seed)
+    paths = sim.write_simulation(log, truth, args.output)
+    print(
+        f"simulated  {args.scenario}: {len(log)} samples at {args.rate:g} Hz, {log.duration_s:.2f} s, seed {args.seed}"
+        f" ({'clean' if args.clean else 'MEMS errors'})",
+        file=out,
+    )
+    for p in paths:
+        print(f"wrote      {p}", file=out)
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace, out: TextIO) -> int:
+    from imunav.demo import run_demo
+
+    return run_demo(Path(args.output), out)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``imunav`` and its subcommands."""
+    parser = argparse.ArgumentParser(
+        prog="imunav",
+        description="Inertial navigation from IMU data alone: static calibration, per-axis Kalman filters, "
+        "stationary detection and zero-velocity compensation (Lasmadi et al. 2017), and baselines.",
+    )
+    parser.add_argument("--version", action="version", version=f"imunav {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser(
+        "run",
+        help="navigate an IMU log and print a summary",
+        description="Read an IMU log (EuRoC csv or folder, plain CSV with units, ROS 1/2 bag, PX4 ULog), "
+        "calibrate on its initial static period, and compute a drift-compensated trajectory.",
+    )
+    p.add_argument("input", help="IMU log file or folder")
+    p.add_argument("-o", "--output", help="write the trajectory: .tum (t x y z qx qy qz qw) or .csv")
+    p.add_argument(
+        "--method",
+        default=DEFAULT_METHOD,
+        choices=tuple(METHODS),
+        help=f"navigation method (default {DEFAULT_METHOD}); see 'imunav methods'",
+    )
+    p.add_argument("--plot", metavar="DIR", help="write PNG figures into DIR")
+    p.add_argument("--summary", metavar="JSON", help="write the run summary as JSON")
+    p.add_argument(
+        "--static", type=_parse_static, metavar="START:END", help="static period to calibrate from, seconds"
+    )
+    p.add_argument(
+        "--causal", action="store_true", help="use past samples only (what the streaming navigator computes)"
+    )
+    _add_input_options(p)
+    p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("methods", help="list the navigation methods", description="List the navigation methods.")
+    p.set_defaults(func=_cmd_methods)
+
+    p = sub.add_parser(
+        "simulate",
+        help="simulate an IMU log with ground truth",
+        description="Simulate a scenario with MEMS sensor errors; write imu0.csv (EuRoC), truth.tum, truth.csv.",
+    )
+    p.add_argument("scenario", help="scenario name (see the list below)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--rate", type=float, default=100.0, help="output rate, Hz (default 100)")
+    p.add_argument("--clean", action="store_true", help="no sensor errors")
+    p.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder")
+    p.set_defaults(func=_cmd_simulate)
+    try:
+        from imunav.sim import SCENARIOS
+
+        p.epilog = "scenarios: " + ", ".join(SCENARIOS)
+    except ImportError:  # pragma: no cover - the simulator ships with the package
+        pass
+
+    p = sub.add_parser(
+        "demo",
+        help="run the main job on the embedded sample data",
+        description="Run every method on the embedded sample logs; write trajectories, figures and summaries.",
+    )
+    p.add_argument("-o", "--output", default="out/demo", metavar="DIR", help="output folder (default out/demo)")
+    p.set_defaults(func=_cmd_demo)
+    return parser
+
+
+def _warning_line(stream: TextIO) -> Callable[..., None]:
+    def show(message: Warning | str, category: type[Warning], *_args: Any, **_kwargs: Any) -> None:
+        if issubclass(category, ImuNavWarning):
+            print(f"imunav: warning: {message}", file=stream)
+        else:
+            print(f"imunav: {category.__name__}: {message}", file=stream)
+
+    return show
+
+
+def main(argv: Sequence[str] | None = None, out: TextIO | None = None) -> int:
+    """Entry point of ``imunav``; returns the exit code (2 for bad input)."""
+    stdout = out or sys.stdout
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    warnings.showwarning = _warning_line(sys.stderr)
+    try:
+        code: int = args.func(args, stdout)
+    except (ImuNavError, SettingsError) as err:
+        print(f"imunav: error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as err:
+        print(f"imunav: error: {err.strerror or err}: {err.filename or ''}".rstrip(": "), file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("imunav: interrupted", file=sys.stderr)
+        return 130
+    return code
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,124 @@
+"""Run figures: raw vs compensated signals, angles, position per axis, XY path; rest shaded."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from imunav.records import BoolArray, FloatArray, ImuLog, Trajectory
+from imunav.stationary import stationary_runs
+from imunav.strapdown import world_acceleration
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
+AXES = ("x", "y", "z")
+ANGLES = ("roll", "pitch", "yaw")
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def shade_stationary(ax: Axes, t_s: FloatArray, stationary: BoolArray) -> None:
+    """Shade the stationary periods of ``stationary`` on ``ax``."""
+    for i, (a, b) in enumerate(stationary_runs(stationary)):
+        ax.axvspan(t_s[a], t_s[b - 1], color="0.85", lw=0, label="stationary" if i == 0 else None)
+
+
+def compensated_signals(log: ImuLog, traj: Trajectory) -> tuple[FloatArray, FloatArray]:
+    """Body rates and world acceleration as the filters used them (biases removed, zero at rest)."""
+    n0 = log.t_s.size - traj.t_s.size
+    gyro = log.gyro_b_radps[n0:]
+    accel = log.accel_b_mps2[n0:]
+    bias = traj.gyro_bias_b_radps if traj.gyro_bias_b_radps is not None else 0.0
+    rate = gyro - bias
+    g = traj.calibration.gravity_mps2 if traj.calibration is not None else float(np.linalg.norm(accel[0]))
+    acc_w = world_acceleration(traj.t_s, traj.euler_rad, rate, accel, g)
+    if traj.accel_bias_w_mps2 is not None:
+        acc_w = acc_w - traj.accel_bias_w_mps2
+    if traj.method == "kf-zvc":
+        rate = rate.copy()
+        rate[traj.stationary] = 0.0
+        acc_w[traj.stationary] = 0.0
+    return rate, acc_w
+
+
+def plot_run(log: ImuLog, traj: Trajectory, out_dir: str | Path, *, truth_xy: FloatArray | None = None) -> list[Path]:
+    """Write the run's PNG figures into ``out_dir``; return their paths."""
+    plt = _pyplot()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t = traj.t_s - traj.t_s[0]
+    n0 = log.t_s.size - traj.t_s.size
+    rate, acc_w = compensated_signals(log, traj)
+    paths: list[Path] = []
+
+    def save(fig: Any, name: str) -> None:
+        fig.tight_layout()
+        path = out / name
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+
+    fig, axs = plt.subplots(3, 1, sharex=True, figsize=(9, 7))
+    for i, ax in enumerate(axs):
+        shade_stationary(ax, t, traj.stationary)
+        ax.plot(t, log.gyro_b_radps[n0:, i], lw=0.6, color="tab:gray", label="raw")
+        ax.plot(t, rate[:, i], lw=0.9, color="tab:blue", label="compensated")
+        ax.set_ylabel(f"gyro {AXES[i]} [rad/s]")
+    axs[0].legend(loc="upper right", fontsize=8)
+    axs[-1].set_xlabel("time [s]")
+    fig.suptitle(f"Gyroscope, raw vs compensated ({traj.method})")
+    save(fig, "gyro.png")
+
+    fig, axs = plt.subplots(3, 1, sharex=True, figsize=(9, 7))
+    for i, ax in enumerate(axs):
+        shade_stationary(ax, t, traj.stationary)
+        ax.plot(t, log.accel_b_mps2[n0:, i], lw=0.6, color="tab:gray", label="raw f_b")
+        ax.plot(t, acc_w[:, i], lw=0.9, color="tab:red", label="compensated a_w")
+        ax.set_ylabel(f"accel {AXES[i]} [m/s²]")
+    axs[0].legend(loc="upper right", fontsize=8)
+    axs[-1].set_xlabel("time [s]")
+    fig.suptitle("Accelerometer: raw specific force (body) vs compensated acceleration (world)")
+    save(fig, "accel.png")
+
+    fig, axs = plt.subplots(3, 1, sharex=True, figsize=(9, 7))
+    for i, ax in enumerate(axs):
+        shade_stationary(ax, t, traj.stationary)
+        ax.plot(t, np.degrees(traj.euler_rad[:, i]), color="tab:green")
+        ax.set_ylabel(f"{ANGLES[i]} [deg]")
+    axs[-1].set_xlabel("time [s]")
+    fig.suptitle("Attitude")
+    save(fig, "angles.png")
+
+    fig, axs = plt.subplots(3, 1, sharex=True, figsize=(9, 7))
+    for i, ax in enumerate(axs):
+        shade_stationary(ax, t, traj.stationary)
+        ax.plot(t, traj.pos_w_m[:, i], color="tab:purple")
+        ax.set_ylabel(f"{AXES[i]} [m]")
+    axs[-1].set_xlabel("time [s]")
+    fig.suptitle("Position per axis (world)")
+    save(fig, "position.png")
+
+    fig, ax = plt.subplots(figsize=(6.5, 6))
+    ax.plot(traj.pos_w_m[:, 0], traj.pos_w_m[:, 1], color="tab:purple", label=traj.method)
+    if truth_xy is not None:
+        ax.plot(truth_xy[:, 0], truth_xy[:, 1], "k--", lw=1, label="reference")
+    ax.plot(0, 0, "go", label="start")
+    ax.plot(traj.pos_w_m[-1, 0], traj.pos_w_m[-1, 1], "rs", label="end")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title("XY path")
+    save(fig, "path_xy.png")
+    return paths

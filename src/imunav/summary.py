@@ -1,0 +1,70 @@
+"""The run summary: what the CLI prints and ``--summary out.json`` writes."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from imunav.records import ImuLog, Trajectory
+
+
+def run_summary(log: ImuLog, traj: Trajectory) -> dict[str, Any]:
+    """Samples, rate, duration, static period, biases, end point, distance, share at rest."""
+    dt = np.diff(log.t_s)
+    out: dict[str, Any] = {
+        "source": log.meta.get("source"),
+        "format": log.meta.get("format"),
+        "method": traj.method,
+        "samples": len(log),
+        "rate_hz": log.rate_hz,
+        "dt_jitter_s": float(np.std(dt)),
+        "duration_s": log.duration_s,
+        "navigated_samples": len(traj),
+        "final_pos_w_m": traj.pos_w_m[-1].tolist(),
+        "final_euler_deg": np.degrees(traj.euler_rad[-1]).tolist(),
+        "distance_m": traj.path_length_m,
+        "straight_line_m": float(np.linalg.norm(traj.pos_w_m[-1] - traj.pos_w_m[0])),
+        "stationary_share": float(np.mean(traj.stationary)),
+        "warnings": list(log.meta.get("warnings", [])),
+        "gaps": [list(map(float, g)) for g in log.meta.get("gaps", [])],
+    }
+    if traj.calibration is not None:
+        out["calibration"] = traj.calibration.as_dict()
+    if traj.gyro_bias_b_radps is not None:
+        out["final_gyro_bias_b_radps"] = traj.gyro_bias_b_radps[-1].tolist()
+    if traj.accel_bias_w_mps2 is not None:
+        out["final_accel_bias_w_mps2"] = traj.accel_bias_w_mps2[-1].tolist()
+    return out
+
+
+def format_summary(summary: dict[str, Any]) -> str:
+    """A short human-readable block of the summary."""
+
+    def vec(v: list[float], fmt: str = "{:+.4f}") -> str:
+        return "(" + ", ".join(fmt.format(x) for x in v) + ")"
+
+    lines = [
+        f"input      {summary.get('source') or '-'} [{summary.get('format') or '-'}]",
+        f"samples    {summary['samples']} at {summary['rate_hz']:.1f} Hz, {summary['duration_s']:.2f} s"
+        f" (dt jitter {summary['dt_jitter_s'] * 1e3:.3f} ms)",
+        f"method     {summary['method']}",
+    ]
+    cal = summary.get("calibration")
+    if cal:
+        lines += [
+            f"static     {cal['start_s']:.3f}..{cal['stop_s']:.3f} s ({cal['n_samples']} samples),"
+            f" gravity {cal['gravity_mps2']:.4f} m/s^2, level roll/pitch {vec(cal['euler0_deg'][:2], '{:+.2f}')} deg",
+            f"gyro bias  {vec(cal['gyro_bias_b_radps'], '{:+.5f}')} rad/s,"
+            f" noise std {vec(cal['gyro_std_b_radps'], '{:.5f}')} rad/s",
+            f"accel std  {vec(cal['accel_std_b_mps2'], '{:.4f}')} m/s^2",
+        ]
+    lines += [
+        f"final pos  {vec(summary['final_pos_w_m'])} m (world), attitude "
+        f"{vec(summary['final_euler_deg'], '{:+.2f}')} deg",
+        f"distance   {summary['distance_m']:.3f} m travelled, {summary['straight_line_m']:.3f} m from start",
+        f"stationary {100 * summary['stationary_share']:.1f} % of the time",
+    ]
+    if summary["gaps"]:
+        lines.append(f"gaps       {len(summary['gaps'])} flagged (first at {summary['gaps'][0][0]:.3f} s)")
+    return "\n".join(lines)

@@ -1,0 +1,92 @@
+"""Stationary detection (Alg. 1), ZVC (Alg. 2) and linear detrending on signals with known answers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from helpers import static_log
+from imunav import ImuLog
+from imunav.calibrate import calibrate
+from imunav.stationary import StationarySettings, detect_stationary, stationary_runs, thresholds
+from imunav.zvc import alg2_literal, detrend_velocity, gyro_bias_trend, integrate_velocity
+
+
+def _rest_move_rest() -> tuple[ImuLog, slice]:
+    log = static_log(8.0, seed=2)
+    gyro = np.array(log.gyro_b_radps)
+    move = slice(300, 500)  # 3-5 s: a rotation about z at 0.3 rad/s
+    gyro[move, 2] += 0.3
+    return ImuLog(log.t_s, gyro, log.accel_b_mps2), move
+
+
+def test_detector_finds_the_moving_segment_offline_and_causally() -> None:
+    log, move = _rest_move_rest()
+    cal = calibrate(log)
+    still = detect_stationary(log.t_s, log.gyro_b_radps, log.accel_b_mps2, cal)
+    runs = stationary_runs(still)
+    assert len(runs) == 2
+    # centred window of 30 samples: the edges are within half a window of the truth
+    assert abs(runs[0][1] - move.start) <= 16
+    assert abs(runs[1][0] - move.stop) <= 16
+    assert not still[move].any()
+    causal = detect_stationary(log.t_s, log.gyro_b_radps, log.accel_b_mps2, cal, centered=False)
+    # causal: motion seen within a sample of its start, rest only after a full window (+ min run)
+    assert not causal[move.start + 1 : move.stop + 30].any()
+    assert causal[move.stop + 30 + 20 :].all()
+
+
+def test_std_only_detector_misses_constant_rate_rotation() -> None:
+    """Why the default adds the window-mean test: Alg. 1's std alone sees a steady turn as rest."""
+    log, move = _rest_move_rest()
+    cal = calibrate(log)
+    paper = detect_stationary(
+        log.t_s, log.gyro_b_radps, log.accel_b_mps2, cal, StationarySettings(detector="std")
+    )
+    assert paper[move.start + 40 : move.stop - 40].all()
+
+
+def test_thresholds_derive_from_noise_or_are_given() -> None:
+    cal = calibrate(static_log(5.0, gyro_noise=0.004, seed=4))
+    th = thresholds(cal, StationarySettings(std_factor=3.0, gyro_floor_radps=0.0))
+    np.testing.assert_allclose(th.gyro_std_radps, 3 * np.sqrt(cal.gyro_var_b))
+    th = thresholds(cal, StationarySettings(gyro_threshold_radps=0.05))
+    np.testing.assert_allclose(th.gyro_std_radps, 0.05)
+
+
+def test_alg2_literal_adds_or_subtracts_mu0_by_moving_mean_sign() -> None:
+    x = np.array([[1.0], [1.0], [1.0], [-1.0], [-1.0], [-1.0], [-0.15]])
+    out = alg2_literal(x, np.array([0.2]), np.array([0.1]), window=2)
+    # line 1: M_k is the mean of the two samples before k (none before k=0 -> 0, no change).
+    # k=3 turns negative while the past was positive: mu0 is subtracted (-1.2), the literal
+    # algorithm's lag; k=4 sees a zero mean (no change); k=6: -0.15 + 0.2 = 0.05 < th -> 0.
+    np.testing.assert_allclose(out[:, 0], [1.0, 0.8, 0.8, -1.2, -1.0, -0.8, 0.0])
+
+
+def test_detrending_removes_a_linear_velocity_drift_exactly() -> None:
+    t = np.arange(0, 10, 0.01)
+    still = (t < 2) | (t > 6)
+    true_vel = np.zeros((t.size, 3))
+    seg = (t >= 2) & (t <= 6)
+    true_vel[seg, 0] = np.sin(np.pi * (t[seg] - 2) / 4)  # back to zero at the stop
+    drift = np.zeros_like(true_vel)
+    drift[seg, :] = 0.05 * (t[seg, None] - t[seg][0] + 0.01) * np.array([1.0, -2.0, 0.5])
+    got = detrend_velocity(t, true_vel + drift, still)
+    np.testing.assert_allclose(got, true_vel, atol=1e-12)
+    pos = integrate_velocity(t, got)
+    assert pos[-1, 0] == pytest.approx(8 / np.pi, rel=1e-4)  # integral of the half sine, trapezoid error
+
+
+def test_gyro_bias_trend_is_linear_between_rest_periods() -> None:
+    t = np.arange(0, 10, 0.01)
+    bias = 0.001 + 0.0002 * t
+    gyro = np.stack([bias, -bias, np.zeros_like(t)], axis=1)
+    still = (t < 2) | (t >= 8)
+    got = gyro_bias_trend(t, gyro, still, np.zeros(3), min_samples=10)
+    moving = ~still
+    # in the gap the trend joins the end of the first period to the start of the last one
+    t0, t1 = t[still][t[still] < 5][-1], t[still][t[still] > 5][0]
+    b0, b1 = bias[t < 2].mean(), bias[t >= 8].mean()
+    expect = b0 + (b1 - b0) * (t[moving] - t0) / (t1 - t0)
+    np.testing.assert_allclose(got[moving, 0], expect, atol=1e-15)
+    np.testing.assert_allclose(got[moving, 1], -expect, atol=1e-15)
