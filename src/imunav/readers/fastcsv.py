@@ -1,0 +1,377 @@
+"""Numeric delimited text -> float64 table: a fast numba scanner and a plain Python reference.
+
+The fast path (:func:`_scan`) reads the raw bytes once, parses the numbers it needs with an
+exact-when-possible decimal conversion and stops at the first line it does not understand.
+The rest of the file from that line on goes through the reference path (:func:`parse_slow`,
+Python ``float``), which also decides what is wrong and whether a repair is safe. So the fast path
+never changes a result, it only makes the common case quick.
+
+Accuracy of the fast conversion: a value with at most 15-16 significant digits (mantissa <= 2**53)
+and a decimal exponent within +-22 is converted exactly (one correctly rounded IEEE operation on
+exact operands, Clinger's fast path); longer mantissas get one residual correction (Dekker's exact
+product), which makes them equal to ``float(text)`` except, rarely, 1 ulp off near a rounding tie.
+Digits beyond the 19th are dropped (relative change < 1e-18); 19-digit integers (ns stamps) are
+exact up to the one rounding of ``float(int)``. Tested against the
+reference in tests/test_readers_csv.py.
+
+Measured on a 3.6 M-row EuRoC csv (502 MB): ``np.loadtxt`` 5.3 s, ``np.fromstring(sep=",")``
+6.2 s, this scanner about 1 s (see the readers' report in the tests).
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from imunav.errors import ReaderError
+
+# Exact doubles 10**k for k = 0..308 (float(10**k) is correctly rounded).
+_POW10 = np.array([float(10**k) for k in range(309)], dtype=np.float64)
+_MIN_CHUNK = 16 * 1024 * 1024
+_MAX_DIGITS = 19  # a uint64 holds 19 decimal digits without overflow
+
+_SPACE, _CR, _TAB, _LF = 32, 13, 9, 10
+_MINUS, _PLUS, _DOT, _E, _LOWER_E, _HASH = 45, 43, 46, 69, 101, 35
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _two_prod(a: float, b: float) -> tuple[float, float]:
+    """Dekker: ``a * b == hi + lo`` exactly (no FMA needed)."""
+    hi = a * b
+    c = 134217729.0 * a  # 2**27 + 1
+    a_hi = c - (c - a)
+    a_lo = a - a_hi
+    c = 134217729.0 * b
+    b_hi = c - (c - b)
+    b_lo = b - b_hi
+    lo = ((a_hi * b_hi - hi) + a_hi * b_lo + a_lo * b_hi) + a_lo * b_lo
+    return hi, lo
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _to_double(m: np.uint64, e10: int, pow10: NDArray[np.float64]) -> float:
+    """``m * 10**e10`` as a double: exact on Clinger's fast path, else one residual correction."""
+    x = float(m)
+    if m <= np.uint64(9007199254740992) and -22 <= e10 <= 22:  # 2**53: one correctly rounded op
+        return float(x * pow10[e10] if e10 >= 0 else x / pow10[-e10])
+    r = 0.0
+    if m < np.uint64(9223372036854775808):  # the rounding error of float(m), exactly, as int64
+        r = float(np.int64(m) - np.int64(x))
+    p10 = pow10[e10] if e10 >= 0 else pow10[-e10]
+    if e10 >= 0:
+        hi, lo = _two_prod(x, p10)
+        return float(hi + (lo + r * p10))
+    q = x / p10
+    hi, lo = _two_prod(q, p10)
+    return float(q + (((x - hi) - lo) + r) / p10)
+
+
+@numba.njit(cache=True, nogil=True)
+def _scan(  # noqa: PLR0917 - numba kernels take positional arrays
+    buf: NDArray[np.uint8],
+    pos: int,
+    end: int,
+    line_no: int,
+    delim: int,
+    col_slot: NDArray[np.int64],
+    out: NDArray[np.float64],
+    out_line: NDArray[np.int64],
+    pow10: NDArray[np.float64],
+) -> tuple[int, int, int]:
+    """Parse lines in ``buf[pos:end]``; return (rows, offset of the first bad line or -1, its line no)."""
+    n = end
+    ncols = col_slot.size
+    ws = delim == _SPACE
+    row = 0
+    while pos < n:
+        line_start = pos
+        p = pos
+        while p < n and (buf[p] == _SPACE or buf[p] == _CR or (buf[p] == _TAB and delim != _TAB)):
+            p += 1
+        if p >= n:
+            return row, -1, line_no
+        if buf[p] == _HASH:  # a comment line counts as blank
+            while p < n and buf[p] != _LF:
+                p += 1
+        if p >= n:
+            return row, -1, line_no
+        if buf[p] == _LF:  # blank line
+            pos = p + 1
+            line_no += 1
+            continue
+        if row >= out.shape[0]:
+            return row, line_start, line_no
+        ok = True
+        for c in range(ncols):
+            while p < n and (buf[p] == _SPACE or (buf[p] == _TAB and delim != _TAB)):
+                p += 1
+            slot = col_slot[c]
+            if slot < 0:
+                while p < n and buf[p] != delim and buf[p] != _LF and not (ws and buf[p] == _TAB):
+                    p += 1
+            else:
+                neg = False
+                if p < n and (buf[p] == _MINUS or buf[p] == _PLUS):
+                    neg = buf[p] == _MINUS
+                    p += 1
+                m = np.uint64(0)
+                nsig = 0
+                ndig = 0
+                e10 = 0
+                while p < n and buf[p] >= 48 and buf[p] <= 57:
+                    if nsig < _MAX_DIGITS:
+                        m = m * np.uint64(10) + np.uint64(buf[p] - 48)
+                        if m > np.uint64(0):
+                            nsig += 1
+                    else:
+                        e10 += 1
+                    ndig += 1
+                    p += 1
+                if p < n and buf[p] == _DOT:
+                    p += 1
+                    while p < n and buf[p] >= 48 and buf[p] <= 57:
+                        if nsig < _MAX_DIGITS:
+                            m = m * np.uint64(10) + np.uint64(buf[p] - 48)
+                            e10 -= 1
+                            if m > np.uint64(0):
+                                nsig += 1
+                        ndig += 1
+                        p += 1
+                if ndig == 0:
+                    ok = False
+                    break
+                if p < n and (buf[p] == _E or buf[p] == _LOWER_E):
+                    p += 1
+                    eneg = False
+                    if p < n and (buf[p] == _MINUS or buf[p] == _PLUS):
+                        eneg = buf[p] == _MINUS
+                        p += 1
+                    ev = 0
+                    ne = 0
+                    while p < n and buf[p] >= 48 and buf[p] <= 57:
+                        if ev < 100000:
+                            ev = ev * 10 + (int(buf[p]) - 48)
+                        ne += 1
+                        p += 1
+                    if ne == 0:
+                        ok = False
+                        break
+                    e10 += -ev if eneg else ev
+                if m == np.uint64(0):
+                    v = 0.0
+                elif e10 > 308 or e10 < -308:
+                    ok = False  # overflow or subnormal territory: leave it to float()
+                    break
+                else:
+                    v = _to_double(m, e10, pow10)
+                out[row, slot] = -v if neg else v
+            q = p
+            while p < n and (buf[p] == _SPACE or buf[p] == _CR or (buf[p] == _TAB and delim != _TAB)):
+                p += 1
+            if c < ncols - 1:
+                if ws and p > q and p < n and buf[p] != _LF:
+                    pass  # a run of blanks is the delimiter
+                elif not ws and p < n and buf[p] == delim:
+                    p += 1
+                else:
+                    ok = False
+                    break
+            elif p < n and buf[p] != _LF:
+                ok = False
+                break
+        if not ok:
+            return row, line_start, line_no
+        out_line[row] = line_no
+        row += 1
+        line_no += 1
+        pos = p + 1
+    return row, -1, line_no
+
+
+@dataclass
+class Table:
+    """Numbers read from a delimited text body.
+
+    Attributes
+    ----------
+    values : (n, k) float64
+        The wanted columns, in the order of ``columns``.
+    lines : (n,) int64
+        1-based line number in the file of each row (for error messages).
+    warnings : list of str
+        Repairs made (a truncated last line dropped).
+    """
+
+    values: NDArray[np.float64]
+    lines: NDArray[np.int64]
+    warnings: list[str] = field(default_factory=list)
+
+
+def parse_table(
+    data: bytes,
+    start: int,
+    first_line: int,
+    *,
+    ncols: int,
+    wanted: list[int],
+    names: list[str],
+    delim: str,
+    source: object,
+    fast: bool = True,
+) -> Table:
+    """Parse the numeric body of a delimited file.
+
+    Parameters
+    ----------
+    data : bytes
+        The whole file.
+    start : int
+        Byte offset where the body starts (after the header line).
+    first_line : int
+        1-based line number at ``start``.
+    ncols : int
+        Fields per line (from the header).
+    wanted : list of int
+        Column indices to return, in this order.
+    names : list of str
+        Column names (for messages).
+    delim : str
+        One-character delimiter, or ``" "`` for runs of blanks (spaces, tabs). Lines starting with
+        ``#`` are comments.
+    source : path-like
+        Named in messages.
+    fast : bool
+        Use the numba scanner (False: reference path only, used by the tests as the oracle).
+    """
+    k = len(wanted)
+    if not fast:
+        return parse_slow(
+            data[start:], first_line, ncols=ncols, wanted=wanted, names=names, delim=delim, source=source
+        )
+    slots = np.full(ncols, -1, dtype=np.int64)
+    for j, c in enumerate(wanted):
+        slots[c] = j
+    buf = np.frombuffer(data, dtype=np.uint8)
+    bounds = _chunk_bounds(data, start)
+    lines0 = [first_line]
+    for a, b in itertools.pairwise(bounds[:-1]):
+        lines0.append(lines0[-1] + data.count(b"\n", a, b))
+
+    def run(i: int) -> tuple[NDArray[np.float64], NDArray[np.int64], int, int]:
+        a, b = bounds[i], bounds[i + 1]
+        nmax = data.count(b"\n", a, b) + 1
+        out = np.empty((nmax, k), dtype=np.float64)
+        out_line = np.empty(nmax, dtype=np.int64)
+        nrows, bad_at, bad_line = _scan(buf, a, b, lines0[i], ord(delim), slots, out, out_line, _POW10)
+        return out[:nrows], out_line[:nrows], bad_at, bad_line
+
+    nchunks = len(bounds) - 1
+    if nchunks == 1:
+        parts = [run(0)]
+    else:
+        with ThreadPoolExecutor(max_workers=nchunks) as pool:
+            parts = list(pool.map(run, range(nchunks)))
+    values: list[NDArray[np.float64]] = []
+    line_nos: list[NDArray[np.int64]] = []
+    notes: list[str] = []
+    for vals, lns, bad_at, bad_line in parts:
+        values.append(vals)
+        line_nos.append(lns)
+        if bad_at >= 0:  # the reference path takes over from the first line the scanner refused
+            tail = parse_slow(
+                data[bad_at:], bad_line, ncols=ncols, wanted=wanted, names=names, delim=delim, source=source
+            )
+            values.append(tail.values)
+            line_nos.append(tail.lines)
+            notes = tail.warnings
+            break
+    if len(values) == 1:
+        return Table(values[0], line_nos[0], notes)
+    return Table(np.concatenate(values), np.concatenate(line_nos), notes)
+
+
+def _chunk_bounds(data: bytes, start: int) -> list[int]:
+    """Split ``data[start:]`` at line ends into one chunk per core (chunks of at least 16 MB)."""
+    size = len(data) - start
+    n = max(1, min(os.cpu_count() or 1, 8, size // _MIN_CHUNK))
+    bounds = [start]
+    for i in range(1, n):
+        cut = data.find(b"\n", start + i * size // n)
+        if cut < 0 or cut + 1 <= bounds[-1]:
+            break
+        bounds.append(cut + 1)
+    bounds.append(len(data))
+    return bounds
+
+
+def parse_slow(
+    data: bytes,
+    first_line: int,
+    *,
+    ncols: int,
+    wanted: list[int],
+    names: list[str],
+    delim: str,
+    source: object,
+) -> Table:
+    """Reference parser (Python ``float`` per field); decides errors and the truncated-last-line repair.
+
+    A last line with fewer fields than the header, or whose last field is cut (``1.2e``), is the
+    trace of an interrupted write: it is dropped and noted in ``Table.warnings`` (the caller warns).
+    Any other bad line raises
+    :class:`ReaderError` naming the file, the line and the column.
+    """
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise ReaderError(f"{source}: not a text file (byte {err.start} is not UTF-8)") from err
+    lines = text.split("\n")
+    last = max((i for i, s in enumerate(lines) if s.strip() and not s.lstrip().startswith("#")), default=-1)
+    rows: list[list[float]] = []
+    line_nos: list[int] = []
+    notes: list[str] = []
+    for i, raw in enumerate(lines[: last + 1]):
+        line = raw.strip()
+        if not line or line.startswith("#"):
+            continue
+        line_no = first_line + i
+        fields = line.split() if delim == " " else [f.strip().strip("\"'") for f in line.split(delim)]
+        if len(fields) != ncols:
+            if i == last and len(fields) < ncols:
+                notes.append(_truncated(source, line_no, f"{len(fields)} of {ncols} fields"))
+                break
+            raise ReaderError(
+                f"{source}: line {line_no} has {len(fields)} fields, the header has {ncols}: {_clip(line)}"
+            )
+        vals: list[float] = []
+        for c in wanted:
+            try:
+                vals.append(float(fields[c]))
+            except ValueError as err:
+                if i == last and c == ncols - 1 and fields[c]:
+                    notes.append(_truncated(source, line_no, f"last field {fields[c]!r} is cut"))
+                    break
+                raise ReaderError(
+                    f"{source}: line {line_no}, column {names[c]!r}: {fields[c]!r} is not a number"
+                ) from err
+        else:
+            rows.append(vals)
+            line_nos.append(line_no)
+            continue
+        break
+    values = np.array(rows, dtype=np.float64).reshape(len(rows), len(wanted))
+    return Table(values, np.array(line_nos, dtype=np.int64), notes)
+
+
+def _truncated(source: object, line_no: int, what: str) -> str:
+    return f"{source}: dropped truncated last line {line_no} ({what})"
+
+
+def _clip(line: str, n: int = 60) -> str:
+    return line if len(line) <= n else line[:n] + "..."

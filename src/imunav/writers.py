@@ -1,0 +1,146 @@
+"""Writers: trajectories (TUM, csv), JSON summaries, and EuRoC IMU / TUM truth files for the simulator.
+
+Floats are written with ``repr`` (the shortest text that reads back to the same double), so every
+file reads back bit-for-bit, except EuRoC stamps, which are integer ns by the format.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, Final
+
+import numpy as np
+from numpy.typing import NDArray
+
+from imunav.frames import euler_to_quat_wxyz
+from imunav.readers.euroc import IMU_HEADER
+from imunav.records import GroundTruth, ImuLog, Trajectory
+
+__all__ = ["write", "write_csv", "write_euroc_imu", "write_summary", "write_tum", "write_tum_truth"]
+
+CSV_HEADER: Final = "t_s,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,roll_rad,pitch_rad,yaw_rad,stationary"
+
+
+def write(traj: Trajectory, path: str | Path) -> Path:
+    """Write a trajectory, the format chosen by the suffix: ``.tum``/``.txt`` TUM, ``.csv`` csv.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The navigation result (world frame, see :mod:`imunav`).
+    path : path-like
+        Target file (overwritten).
+
+    Returns
+    -------
+    Path
+        The file written.
+
+    Raises
+    ------
+    ValueError
+        For another suffix.
+    """
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if suffix in {".tum", ".txt"}:
+        return write_tum(traj, p)
+    if suffix == ".csv":
+        return write_csv(traj, p)
+    raise ValueError(
+        f"cannot write a trajectory to {p}: use a .tum, .txt (TUM) or .csv suffix, got {suffix!r}"
+    )
+
+
+def write_tum(traj: Trajectory, path: str | Path) -> Path:
+    """TUM ``t x y z qx qy qz qw`` one pose a line, space separated (evo's order, scalar last).
+
+    No header line, so ``evo_traj tum`` and ``evo_ape tum`` read it unchanged.
+    """
+    quat = euler_to_quat_wxyz(traj.euler_rad)
+    table = np.column_stack([traj.t_s, traj.pos_w_m, quat[:, 1:4], quat[:, 0]])
+    return _write_table(Path(path), table, " ", header=None)
+
+
+def write_csv(traj: Trajectory, path: str | Path) -> Path:
+    """CSV ``t_s,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,roll_rad,pitch_rad,yaw_rad,stationary`` (stationary 0/1)."""
+    p = Path(path)
+    table = np.column_stack([traj.t_s, traj.pos_w_m, traj.vel_w_mps, traj.euler_rad])
+    flags = traj.stationary.astype(np.int64).tolist()
+    lines = [",".join(map(repr, row)) + f",{flag}" for row, flag in zip(table.tolist(), flags, strict=True)]
+    p.write_text(CSV_HEADER + "\n" + "\n".join(lines) + ("\n" if lines else ""), encoding="utf-8")
+    return p
+
+
+def write_euroc_imu(log: ImuLog, path: str | Path) -> Path:
+    """EuRoC ASL IMU csv: ``#timestamp [ns],w_RS_S_x [rad s^-1],...,a_RS_S_z [m s^-2]``.
+
+    Stamps are integer ns, ``round(t_s * 1e9)``; reading back gives ``t_s`` to within the float64
+    spacing of the stamp (2.4e-7 s for epoch times around 1.4e9 s, exact for times near 0).
+    """
+    p = Path(path)
+    stamps = _seconds_to_ns(log.t_s).tolist()
+    values = np.column_stack([log.gyro_b_radps, log.accel_b_mps2]).tolist()
+    lines = [f"{s}," + ",".join(map(repr, row)) for s, row in zip(stamps, values, strict=True)]
+    p.write_text(IMU_HEADER + "\n" + "\n".join(lines) + "\n", encoding="utf-8")
+    return p
+
+
+def write_tum_truth(truth: GroundTruth, path: str | Path) -> Path:
+    """Ground truth as TUM ``t x y z qx qy qz qw`` (needs ``quat_wxyz``)."""
+    if truth.quat_wxyz is None:
+        raise ValueError("a TUM file needs attitude: this GroundTruth has no quat_wxyz")
+    q = truth.quat_wxyz
+    table = np.column_stack([truth.t_s, truth.pos_w_m, q[:, 1:4], q[:, 0]])
+    return _write_table(Path(path), table, " ", header=None)
+
+
+def write_summary(summary: Mapping[str, Any], path: str | Path) -> Path:
+    """Write a summary as JSON (numpy scalars and arrays become numbers and lists, NaN/inf become null).
+
+    Parameters
+    ----------
+    summary : mapping
+        Metrics, settings, meta. Keys are turned into strings.
+    path : path-like
+        Target ``.json`` file.
+    """
+    p = Path(path)
+    p.write_text(json.dumps(to_jsonable(summary), indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    return p
+
+
+def to_jsonable(value: Any) -> Any:  # noqa: PLR0911 - one branch per kind of value
+    """Plain-Python, strict-JSON view of ``value`` (recursive)."""
+    if isinstance(value, Mapping):
+        return {str(k): to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, np.ndarray):
+        return to_jsonable(value.tolist())
+    if isinstance(value, list | tuple | set | frozenset):
+        return [to_jsonable(v) for v in value]
+    if isinstance(value, np.generic):
+        return to_jsonable(value.item())
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, bool | int | str) or value is None:
+        return value
+    if isinstance(value, Path):
+        return str(value)
+    if hasattr(value, "as_dict"):
+        return to_jsonable(value.as_dict())
+    return str(value)
+
+
+def _seconds_to_ns(t_s: NDArray[np.float64]) -> NDArray[np.int64]:
+    whole = np.floor(t_s)
+    return whole.astype(np.int64) * 1_000_000_000 + np.rint((t_s - whole) * 1e9).astype(np.int64)
+
+
+def _write_table(p: Path, table: NDArray[np.float64], sep: str, header: str | None) -> Path:
+    lines = [sep.join(map(repr, row)) for row in table.tolist()]
+    text = ("" if header is None else header + "\n") + "\n".join(lines) + ("\n" if lines else "")
+    p.write_text(text, encoding="utf-8")
+    return p
