@@ -183,14 +183,15 @@ class SensorErrors:
     def paper(cls) -> SensorErrors:
         """The paper's model: constant bias + white noise only (eq. 1, 2) at its sensor's levels.
 
-        Gyro (paper §3.1, static test): the readings span about -0.0020..0.0026, -0.0067..0.0061,
-        -0.0060..0.0069 rad/s on X, Y, Z. Over a ~1000-sample record the range is about +-3.2 sigma,
-        so the noise std is about (0.0008, 0.0025, 0.0025) rad/s, and the mid-ranges give the bias
+        Gyro (paper §3.1, static test): the readings span -0.0020..0.0026, -0.0067..0.0061 and
+        -0.0060..0.0069 rad/s on X, Y, Z. The range of ~1000 normal samples is 6.47 sigma on
+        average, so the noise std is about (0.0007, 0.002, 0.002) rad/s (a ±3 sigma reading of the
+        same ranges would give 0.0008, 0.0022, 0.0022), and the mid-ranges give the bias
         (0.0003, -0.0003, 0.00045) rad/s. The paper gives no accelerometer levels: typical MEMS
         (bias sigma 0.04 m/s^2 drawn per seed, noise 0.02 m/s^2). No drift, scale or misalignment.
         """
         return cls(
-            gyro=TriadErrors(bias=(0.0003, -0.0003, 0.00045), noise_std=(0.0008, 0.0025, 0.0025)),
+            gyro=TriadErrors(bias=(0.0003, -0.0003, 0.00045), noise_std=(0.0007, 0.002, 0.002)),
             accel=TriadErrors(bias_sigma=_iso(0.04), noise_std=_iso(0.02)),
         )
 
