@@ -133,12 +133,40 @@ def test_constant_velocity_error_gives_drift_v_times_h(
         assert d.median_m == pytest.approx(0.05 * d.horizon_s, abs=1e-9)
         assert d.p90_m == pytest.approx(0.05 * d.horizon_s, abs=1e-9)
         assert d.n_windows > 1
+        # re-initialising the velocity at the window start removes a constant velocity error
+        assert d.p90_vel_reinit_m is not None
+        assert d.p90_vel_reinit_m < 1e-9
     assert rep.end_point_error_m == pytest.approx(0.05 * (t[-1] - t[0]), abs=1e-9)
     assert rep.end_point_error_pct == pytest.approx(100 * rep.end_point_error_m / rep.truth_path_length_m)
     # RMSE of a linear ramp a*t over [0, T] is a*T/sqrt(3)
     ramp = (t - t[0])[:, None] * v_err
     assert rep.pos_rmse_m[0] == pytest.approx(float(np.sqrt(np.mean(ramp[:, 0] ** 2))), rel=1e-12)
     assert rep.ate_m == pytest.approx(0.05 * (t[-1] - t[0]) / math.sqrt(3), rel=1e-3)
+
+
+def test_constant_acceleration_error_gives_half_a_h_squared_with_velocity_reinit(base: Base) -> None:
+    """An accelerometer bias b (m/s^2) in the world frame: drift over h from a re-initialised
+    velocity is b h^2 / 2; without velocity re-initialisation the window-start velocity error
+    b (t_i - t0) adds b (t_i - t0) h, so its median is larger."""
+    t, pos, euler = base
+    b = np.array([0.0, 0.02, 0.0])
+    tau = (t - t[0])[:, None]
+    ours = pos + 0.5 * b * tau**2
+    truth = GroundTruth(t, pos, euler_to_quat_wxyz(euler), vel_w_mps=np.gradient(pos, t, axis=0))
+    traj = Trajectory(
+        t_s=t,
+        pos_w_m=ours,
+        vel_w_mps=np.gradient(pos, t, axis=0) + b * tau,
+        euler_rad=euler,
+        stationary=np.zeros(t.size, dtype=bool),
+    )
+    rep = evaluate(traj, truth, horizons_s=(5.0, 10.0))
+    for d in rep.drift:
+        expected = 0.5 * 0.02 * d.horizon_s**2
+        # 1e-6 m: np.gradient of the smooth truth path is second-order accurate (10 ms grid)
+        assert d.median_vel_reinit_m == pytest.approx(expected, abs=1e-6)
+        assert d.p90_vel_reinit_m == pytest.approx(expected, abs=1e-6)
+        assert d.median_m > 2 * expected
 
 
 @pytest.mark.parametrize(

@@ -272,6 +272,9 @@ class DriftStat:
         Median and 90th percentile of the 3-D drift, m.
     median_horizontal_m, p90_horizontal_m : float
         The same for the horizontal (x, y) drift, m.
+    median_vel_reinit_m, p90_vel_reinit_m : float or None
+        3-D drift with the velocity error at each window start removed as well (see
+        :func:`drift_windows`); None when the trajectory has no velocity to compare.
     """
 
     horizon_s: float
@@ -281,6 +284,8 @@ class DriftStat:
     p90_m: float
     median_horizontal_m: float
     p90_horizontal_m: float
+    median_vel_reinit_m: float | None = None
+    p90_vel_reinit_m: float | None = None
 
 
 def drift_windows(
@@ -291,6 +296,8 @@ def drift_windows(
     *,
     horizon_s: float,
     step_s: float,
+    vel_w_mps: FloatArray | None = None,
+    truth_vel_mps: FloatArray | None = None,
 ) -> FloatArray:
     """Drift vectors (k, 3), m, of windows ``[t_i, t_i + horizon_s]`` starting every ``step_s``.
 
@@ -300,6 +307,10 @@ def drift_windows(
     ``Rz(-d_i) (p(t_i + h) - p(t_i)) - (p_true(t_i + h) - p_true(t_i))``. The velocity is not
     re-initialised, so a constant velocity error ``v`` gives ``|v| h``. Ends are interpolated
     linearly. Empty (0, 3) when the overlap is shorter than the horizon.
+
+    With ``vel_w_mps`` and ``truth_vel_mps`` (m, 3) given, the velocity error at the window start
+    is re-initialised too: ``(Rz(-d_i) v(t_i) - v_true(t_i)) * h`` is subtracted, which leaves
+    what the attitude and accelerometer errors do within the window.
     """
     if not horizon_s > 0 or not step_s > 0:
         raise ValueError(f"horizon_s and step_s must be > 0, got {horizon_s}, {step_s}")
@@ -320,7 +331,24 @@ def drift_windows(
     if yaw_err_rad is not None:
         back = Rotation.from_euler("z", -yaw_err_rad[i0][:, None])
         d_ours = np.asarray(back.apply(d_ours), dtype=np.float64)
-    return np.asarray(d_ours - d_true, dtype=np.float64)
+    else:
+        back = Rotation.identity(i0.size)
+    drift = d_ours - d_true
+    if vel_w_mps is not None and truth_vel_mps is not None:
+        v_err = np.asarray(back.apply(vel_w_mps[i0]), dtype=np.float64) - truth_vel_mps[i0]
+        drift = drift - v_err * (te - ts)[:, None]
+    return np.asarray(drift, dtype=np.float64)
+
+
+def _truth_velocity(truth: GroundTruth, t_s: FloatArray) -> FloatArray:
+    """Truth velocity (m, 3) at ``t_s``, truth frame: its own, else central differences of positions."""
+    if truth.vel_w_mps is not None:
+        v = truth.vel_w_mps
+    elif truth.t_s.size >= 3:
+        v = np.gradient(truth.pos_w_m, truth.t_s, axis=0)
+    else:
+        v = np.broadcast_to(np.diff(truth.pos_w_m, axis=0) / np.diff(truth.t_s)[:, None], (2, 3))
+    return np.stack([np.interp(t_s, truth.t_s, v[:, k]) for k in range(3)], axis=1)
 
 
 def _rms(x: FloatArray, axis: int | None = 0) -> FloatArray:
@@ -494,9 +522,16 @@ class EvaluationReport:
             f"End-point error {self.end_point_error_m:.3f} m{pct if self.end_point_error_pct else ''}.",
         ]
         if self.drift:
-            lines += ["", "| horizon (s) | windows | median drift (m) | p90 drift (m) |", "|---|---|---|---|"]
             lines += [
-                f"| {d.horizon_s:g} | {d.n_windows} | {d.median_m:.3f} | {d.p90_m:.3f} |" for d in self.drift
+                "",
+                "| horizon (s) | windows | median drift (m) | p90 drift (m) "
+                "| median, velocity re-initialised (m) | p90, velocity re-initialised (m) |",
+                "|---|---|---|---|---|---|",
+            ]
+            lines += [
+                f"| {d.horizon_s:g} | {d.n_windows} | {d.median_m:.3f} | {d.p90_m:.3f} "
+                f"| {f(d.median_vel_reinit_m)} | {f(d.p90_vel_reinit_m)} |"
+                for d in self.drift
             ]
         if self.skipped_horizons_s:
             skipped = ", ".join(f"{h:g} s" for h in self.skipped_horizons_s)
@@ -560,17 +595,23 @@ def evaluate(
     drift: list[DriftStat] = []
     skipped: list[float] = []
     span = float(t[-1] - t[0])
+    vel, tvel = traj.vel_w_mps[assoc.index], _truth_velocity(truth, t) @ al.rot.T
     for h in horizons_s:
         step = drift_step_s if drift_step_s is not None else min(0.5 * h, 1.0)
-        dv = (
-            drift_windows(t, pos, tpos, yaw_err, horizon_s=float(h), step_s=step)
-            if h <= span + 1e-9
-            else np.zeros((0, 3))
-        )
+        if h > span + 1e-9:
+            skipped.append(float(h))
+            continue
+        dv = drift_windows(t, pos, tpos, yaw_err, horizon_s=float(h), step_s=step)
         if dv.shape[0] == 0:
             skipped.append(float(h))
             continue
         n3, n2 = np.linalg.norm(dv, axis=1), np.hypot(dv[:, 0], dv[:, 1])
+        nv = np.linalg.norm(
+            drift_windows(
+                t, pos, tpos, yaw_err, horizon_s=float(h), step_s=step, vel_w_mps=vel, truth_vel_mps=tvel
+            ),
+            axis=1,
+        )
         drift.append(
             DriftStat(
                 horizon_s=float(h),
@@ -580,6 +621,8 @@ def evaluate(
                 p90_m=float(np.percentile(n3, 90)),
                 median_horizontal_m=float(np.median(n2)),
                 p90_horizontal_m=float(np.percentile(n2, 90)),
+                median_vel_reinit_m=float(np.median(nv)),
+                p90_vel_reinit_m=float(np.percentile(nv, 90)),
             )
         )
 
