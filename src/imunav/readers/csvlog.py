@@ -91,7 +91,11 @@ def classify(base: str) -> tuple[Kind, str] | None:
 
 
 def read_header(data: bytes, source: object) -> Header:
-    """Find the header (first non-blank line), its delimiter and where the body starts."""
+    """Find the header, its delimiter and where the body starts.
+
+    The header is the first non-blank line, skipping comment lines that start with ``#`` unless
+    they start with a time column name (EuRoC's ``#timestamp [ns],...``).
+    """
     if not data.strip():
         raise ReaderError(f"{source}: file is empty")
     pos = 0
@@ -100,8 +104,10 @@ def read_header(data: bytes, source: object) -> Header:
         end = data.find(b"\n", pos)
         end = len(data) if end < 0 else end
         raw = data[pos:end]
-        if raw.strip():
-            break
+        if raw.strip() and not (raw.lstrip().startswith(b"#") and not _names_time(raw)):
+            break  # the header: a line not starting with "#", or "#timestamp ..." (EuRoC)
+        if end >= len(data):
+            raise ReaderError(f"{source}: only comment lines, no header")
         pos = end + 1
         line_no += 1
     try:
@@ -117,6 +123,13 @@ def read_header(data: bytes, source: object) -> Header:
             f"{source}: line {line_no} is numbers, not a header; expected names like {EXAMPLE_NAMES}"
         )
     return Header(names, delim, end + 1, line_no + 1)
+
+
+def _names_time(raw: bytes) -> bool:
+    """True when a ``#`` line starts with a time column name (a commented header, as EuRoC's)."""
+    first = re.split(r"[,;\t ]", raw.decode("utf-8", "replace").strip().lstrip("#").strip(), maxsplit=1)[0]
+    role = classify(split_unit(first)[0])
+    return role is not None and role[0] == "time"
 
 
 def _is_number(text: str) -> bool:

@@ -8,8 +8,10 @@ never changes a result, it only makes the common case quick.
 
 Accuracy of the fast conversion: a value with at most 15-16 significant digits (mantissa <= 2**53)
 and a decimal exponent within +-22 is converted exactly (one correctly rounded IEEE operation on
-exact operands, Clinger's fast path); longer mantissas get one residual correction (Dekker's exact
-product), which makes them equal to ``float(text)`` except, rarely, 1 ulp off near a rounding tie.
+exact operands, Clinger's fast path); other values are computed in double-double arithmetic
+(Dekker's exact product, steps of the exact 10**22) and rounded once, which makes them equal to
+``float(text)`` except, very rarely, 1 ulp off next to a rounding tie. Exponents beyond +-280 go to
+the reference path.
 Digits beyond the 19th are dropped (relative change < 1e-18); 19-digit integers (ns stamps) are
 exact up to the one rounding of ``float(int)``. Tested against the
 reference in tests/test_readers_csv.py.
@@ -55,21 +57,42 @@ def _two_prod(a: float, b: float) -> tuple[float, float]:
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
+def _dd_mul(a_hi: float, a_lo: float, p: float) -> tuple[float, float]:
+    """Double-double ``(a_hi + a_lo) * p``, renormalised."""
+    hi, lo = _two_prod(a_hi, p)
+    lo += a_lo * p
+    s = hi + lo
+    return s, lo - (s - hi)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _dd_div(a_hi: float, a_lo: float, p: float) -> tuple[float, float]:
+    """Double-double ``(a_hi + a_lo) / p`` (one Newton correction), renormalised."""
+    q = a_hi / p
+    hi, lo = _two_prod(q, p)
+    q_lo = (((a_hi - hi) - lo) + a_lo) / p
+    s = q + q_lo
+    return s, q_lo - (s - q)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
 def _to_double(m: np.uint64, e10: int, pow10: NDArray[np.float64]) -> float:
-    """``m * 10**e10`` as a double: exact on Clinger's fast path, else one residual correction."""
+    """``m * 10**e10`` as a double: exact on Clinger's fast path, else via double-double steps."""
     x = float(m)
     if m <= np.uint64(9007199254740992) and -22 <= e10 <= 22:  # 2**53: one correctly rounded op
         return float(x * pow10[e10] if e10 >= 0 else x / pow10[-e10])
-    r = 0.0
-    if m < np.uint64(9223372036854775808):  # the rounding error of float(m), exactly, as int64
-        r = float(np.int64(m) - np.int64(x))
-    p10 = pow10[e10] if e10 >= 0 else pow10[-e10]
-    if e10 >= 0:
-        hi, lo = _two_prod(x, p10)
-        return float(hi + (lo + r * p10))
-    q = x / p10
-    hi, lo = _two_prod(q, p10)
-    return float(q + (((x - hi) - lo) + r) / p10)
+    r = 0.0  # m - float(m), exactly (|r| <= 1024)
+    if x < 18446744073709551615.0:
+        xm = np.uint64(x)
+        r = float(m - xm) if m >= xm else -float(xm - m)
+    hi = x + r
+    lo = r - (hi - x)
+    k = e10 if e10 >= 0 else -e10
+    while k > 22:  # 10**22 is the largest exact power of ten
+        hi, lo = _dd_mul(hi, lo, 1e22) if e10 >= 0 else _dd_div(hi, lo, 1e22)
+        k -= 22
+    hi, lo = _dd_mul(hi, lo, pow10[k]) if e10 >= 0 else _dd_div(hi, lo, pow10[k])
+    return float(hi + lo)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -165,7 +188,7 @@ def _scan(  # noqa: PLR0917 - numba kernels take positional arrays
                     e10 += -ev if eneg else ev
                 if m == np.uint64(0):
                     v = 0.0
-                elif e10 > 308 or e10 < -308:
+                elif e10 > 280 or e10 < -280:
                     ok = False  # overflow or subnormal territory: leave it to float()
                     break
                 else:
