@@ -1,0 +1,799 @@
+"""The real-data evaluation suite: every recording under ``../shared/data``, every method, one table.
+
+Layout and what is known of each set: ``../shared/data/SOURCES.md``. Each dataset is one function
+that yields :class:`SuiteRow` entries (one per method); a missing folder gives a ``skipped`` row
+with the reason, and any error in one dataset/method is caught and written in its row
+(``failed``), so the suite always finishes and always writes ``eval_real.md`` / ``eval_real.json``.
+
+References used (what "truth" means in each row)
+    EuRoC V1_01      Vicon pose of the IMU (``groundtruth_20hz_tum.txt``), attitude and position.
+    EuRoC V1_02      native EuRoC state ground truth incl. the true gyro biases (``b_w`` columns).
+    PX4 sample.ulg   PX4 EKF2's own ``vehicle_attitude`` (an estimate, not truth) for attitude;
+                     the log was on a bench, so the true displacement is ~0 (position "truth" = 0).
+    xio walks        loop closure: the walk ends where it started (final displacement 0).
+    ANSFL flights    DJI RTK-GNSS log (position; heading/pitch/roll of the drone, not of the IMU).
+    robot_loc. bags  wheel odometry (a rough reference, not truth).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+import warnings
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from imunav.errors import CalibrationError, ImuNavError, ImuNavWarning
+from imunav.evaluate import EvaluationReport, evaluate, plot_errors
+from imunav.records import GroundTruth, ImuLog, Trajectory
+
+Status = Literal["ok", "skipped", "failed"]
+METHODS: tuple[str, ...] = ("raw", "lpf", "kf", "kf-zvc")
+HORIZONS_S: tuple[float, ...] = (1.0, 5.0, 10.0, 30.0)
+#: Horizons also shown with the velocity error re-initialised at each window start.
+REINIT_HORIZONS_S: tuple[float, ...] = (5.0, 10.0)
+
+#: End-point errors published by the Gait-Tracking authors (xioTechnologies/Gait-Tracking README), m.
+XIO_PUBLISHED_M: dict[str, float] = {"short_walk": 0.082, "long_walk": 0.421}
+#: Approximate walked distance of each xio loop (SOURCES.md), m.
+XIO_WALK_M: dict[str, float] = {"short_walk": 25.0, "long_walk": 60.0}
+#: EuRoC: documented static period at the start (SOURCES.md: 0-3.5 s), used when the search refuses, s.
+EUROC_STATIC_S = 3.0
+#: Rotor vibration on the ground makes the EuRoC gyro std ~0.06 rad/s at rest (default limit 0.05).
+EUROC_GYRO_STD_RADPS = 0.1
+#: ... and the per-axis accelerometer std ~0.7 m/s^2 (default limit 0.6).
+EUROC_ACCEL_STD_MPS2 = 1.0
+#: ANSFL flights have no static period: calibrate on the first second, quietness checks off.
+ANSFL_STATIC_S = 1.0
+
+
+@dataclass(frozen=True)
+class SuiteRow:
+    """One dataset x method result.
+
+    Attributes
+    ----------
+    dataset : str
+        Short name (``euroc_V1_01``, ``xio_short_walk``, ``ansfl_straight_path_1`` ...).
+    group : str
+        Rows of one group are summarised together in the markdown (ANSFL segments).
+    method : str
+    status : {"ok", "skipped", "failed"}
+    imu_file, truth, alignment, notes : str
+        Which file, which reference, which alignment, and what to know to read the numbers.
+    metrics : dict
+        Plain-Python metrics (report ``as_dict()`` plus dataset-specific ones such as
+        ``loop_closure_m`` and ``published_m``); empty when not ok.
+    reason : str
+        Why a row was skipped or failed.
+    seconds : float
+        Wall time of the row (reading + navigating + evaluating), s.
+    """
+
+    dataset: str
+    group: str
+    method: str
+    status: Status
+    imu_file: str = ""
+    truth: str = ""
+    alignment: str = ""
+    notes: str = ""
+    metrics: dict[str, Any] = field(default_factory=dict)
+    reason: str = ""
+    seconds: float = 0.0
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain-Python view for JSON."""
+        return {
+            "dataset": self.dataset,
+            "group": self.group,
+            "method": self.method,
+            "status": self.status,
+            "imu_file": self.imu_file,
+            "truth": self.truth,
+            "alignment": self.alignment,
+            "notes": self.notes,
+            "metrics": self.metrics,
+            "reason": self.reason,
+            "seconds": self.seconds,
+        }
+
+
+@dataclass(frozen=True)
+class SuiteResult:
+    """All rows of a suite run and the files written."""
+
+    rows: tuple[SuiteRow, ...]
+    markdown_path: Path
+    json_path: Path
+    data_dir: Path
+
+    def by_status(self, status: Status) -> tuple[SuiteRow, ...]:
+        """Rows with that status."""
+        return tuple(r for r in self.rows if r.status == status)
+
+    def row(self, dataset: str, method: str) -> SuiteRow:
+        """The row of one dataset and method (KeyError when absent)."""
+        for r in self.rows:
+            if r.dataset == dataset and r.method == method:
+                return r
+        raise KeyError(f"no row {dataset!r} / {method!r}")
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain-Python view for JSON."""
+        return {"data_dir": str(self.data_dir), "rows": [r.as_dict() for r in self.rows]}
+
+
+# --------------------------------------------------------------------------------------------------
+# context shared by the dataset functions
+# --------------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Ctx:
+    data_dir: Path
+    out_dir: Path
+    methods: tuple[str, ...]
+    plots: bool
+
+
+Runner = Callable[[_Ctx], Iterator[SuiteRow]]
+
+
+def _rel(ctx: _Ctx, path: Path) -> str:
+    try:
+        return str(path.relative_to(ctx.data_dir))
+    except ValueError:
+        return str(path)
+
+
+def _short_error(err: BaseException) -> str:
+    text = str(err).strip().splitlines()[0] if str(err).strip() else ""
+    return f"{type(err).__name__}: {text}"[:300]
+
+
+def _skip(dataset: str, group: str, methods: Sequence[str], reason: str) -> Iterator[SuiteRow]:
+    for m in methods:
+        yield SuiteRow(dataset=dataset, group=group, method=m, status="skipped", reason=reason)
+
+
+def _report_metrics(rep: EvaluationReport) -> dict[str, Any]:
+    d = rep.as_dict()
+    d.pop("alignment_rot")
+    d.pop("alignment_trans_m")
+    return d
+
+
+def _navigate(log: ImuLog, method: str, **kw: Any) -> Trajectory:
+    from imunav.pipeline import navigate  # noqa: PLC0415 - keeps `import imunav.suite` light
+
+    return navigate(log, method, **kw)
+
+
+def _per_method(
+    ctx: _Ctx,
+    base: SuiteRow,
+    log: ImuLog,
+    work: Callable[[Trajectory], tuple[dict[str, Any], EvaluationReport | None, str]],
+    *,
+    nav_kw: dict[str, Any] | None = None,
+    fallback_kw: dict[str, Any] | None = None,
+    fallback_note: str = "",
+) -> Iterator[SuiteRow]:
+    """Navigate with each method and evaluate; a failure of one method fails only its row."""
+    for m in ctx.methods:
+        t0 = time.perf_counter()
+        note = base.notes
+        try:
+            try:
+                traj = _navigate(log, m, **(nav_kw or {}))
+            except CalibrationError as err:
+                if fallback_kw is None:
+                    raise
+                traj = _navigate(log, m, **fallback_kw)
+                why = _short_error(err).split(";")[0]
+                note = "; ".join(x for x in (note, f"{fallback_note} (automatic search: {why})") if x)
+            metrics, rep, extra = work(traj)
+            metrics["stationary_pct"] = 100.0 * float(np.mean(traj.stationary))
+            metrics["reader_warnings"] = list(log.meta.get("warnings", []))
+            if extra:
+                note = "; ".join(x for x in (note, extra) if x)
+            if rep is not None and ctx.plots:
+                png = ctx.out_dir / "plots" / f"{base.dataset}_{m}.png"
+                plot_errors(rep, png)
+                metrics["plot"] = str(png.relative_to(ctx.out_dir))
+            yield replace(
+                base, method=m, status="ok", metrics=metrics, notes=note, seconds=time.perf_counter() - t0
+            )
+        except Exception as err:  # one dataset/method must never stop the suite
+            yield replace(
+                base, method=m, status="failed", reason=_short_error(err), seconds=time.perf_counter() - t0
+            )
+
+
+def _guarded(
+    ctx: _Ctx, dataset: str, group: str, rows: Callable[[], Iterator[SuiteRow]]
+) -> Iterator[SuiteRow]:
+    produced: list[SuiteRow] = []
+    try:
+        for r in rows():
+            produced.append(r)
+            yield r
+    except Exception as err:
+        done = {r.method for r in produced}
+        for m in ctx.methods:
+            if m not in done:
+                yield SuiteRow(
+                    dataset=dataset, group=group, method=m, status="failed", reason=_short_error(err)
+                )
+
+
+# --------------------------------------------------------------------------------------------------
+# datasets
+# --------------------------------------------------------------------------------------------------
+
+
+def _read(path: Path, **kw: Any) -> ImuLog:
+    from imunav.readers import read  # noqa: PLC0415 - readers import optional heavy deps lazily
+
+    return read(path, **kw)
+
+
+def _read_truth(path: Path) -> GroundTruth:
+    from imunav.readers import read_truth  # noqa: PLC0415
+
+    truth: GroundTruth = read_truth(path)
+    return truth
+
+
+def _evaluated(
+    truth: GroundTruth, alignment: str = "origin-yaw"
+) -> Callable[[Trajectory], tuple[dict[str, Any], EvaluationReport | None, str]]:
+    def work(traj: Trajectory) -> tuple[dict[str, Any], EvaluationReport | None, str]:
+        rep = evaluate(traj, truth, alignment=alignment, horizons_s=HORIZONS_S)  # type: ignore[arg-type]
+        return _report_metrics(rep), rep, ""
+
+    return work
+
+
+def _euroc_v101(ctx: _Ctx) -> Iterator[SuiteRow]:
+    name, folder = "euroc_V1_01", ctx.data_dir / "euroc_V1_01_easy"
+    imu, gt = folder / "imu0_data.csv", folder / "groundtruth_20hz_tum.txt"
+    base = SuiteRow(
+        dataset=name,
+        group=name,
+        method="",
+        status="ok",
+        imu_file=_rel(ctx, imu),
+        truth=f"Vicon pose of the IMU, 20 Hz ({gt.name})",
+        alignment="origin-yaw",
+        notes="quadrotor, 145.6 s, ~58 m path; static 0-3.5 s, landed 143.5-145.6 s",
+    )
+    if not imu.is_file() or not gt.is_file():
+        yield from _skip(name, name, ctx.methods, f"missing {imu} or {gt}")
+        return
+    log, truth = _read(imu), _read_truth(gt)
+    yield from _per_method(ctx, base, log, _evaluated(truth), **_documented_static(log, EUROC_STATIC_S))
+
+
+def _documented_static(log: ImuLog, seconds: float) -> dict[str, Any]:
+    """Fallback when the automatic static-period search refuses: the period SOURCES.md documents."""
+    from imunav.calibrate import StaticSettings  # noqa: PLC0415
+    from imunav.pipeline import NavSettings  # noqa: PLC0415
+
+    t0 = float(log.t_s[0])
+    limits = StaticSettings(max_gyro_std_radps=EUROC_GYRO_STD_RADPS, max_accel_std_mps2=EUROC_ACCEL_STD_MPS2)
+    return {
+        "fallback_kw": {"static": (t0, t0 + seconds), "settings": NavSettings(static=limits)},
+        "fallback_note": f"calibrated on the documented static period 0-{seconds:g} s (quietness limits "
+        f"raised to {EUROC_GYRO_STD_RADPS:g} rad/s, {EUROC_ACCEL_STD_MPS2:g} m/s^2: rotor vibration "
+        "on the ground)",
+    }
+
+
+def _euroc_v102(ctx: _Ctx) -> Iterator[SuiteRow]:
+    name, folder = "euroc_V1_02", ctx.data_dir / "euroc_V1_02_medium"
+    imu, gt = folder / "imu0_data_first40s.csv", folder / "state_groundtruth_estimate0_data.csv"
+    base = SuiteRow(
+        dataset=name,
+        group=name,
+        method="",
+        status="ok",
+        imu_file=_rel(ctx, imu),
+        truth=f"EuRoC state ground truth with true gyro biases b_w ({gt.name})",
+        alignment="origin-yaw",
+        notes="first 40 s of V1_02_medium; truth starts 1 s after the IMU; static 0-3.5 s",
+    )
+    if not imu.is_file() or not gt.is_file():
+        yield from _skip(name, name, ctx.methods, f"missing {imu} or {gt}")
+        return
+    log, truth = _read(imu), _read_truth(gt)
+    if truth.gyro_bias_b_radps is None:
+        base = replace(base, notes=base.notes + "; the truth reader returned no b_w columns")
+    yield from _per_method(ctx, base, log, _evaluated(truth), **_documented_static(log, EUROC_STATIC_S))
+
+
+def _px4_attitude_truth(path: Path) -> GroundTruth:
+    """EKF2's ``vehicle_attitude`` as imunav attitude: world NWU (z up), body FLU.
+
+    PX4's ``q`` is (w, x, y, z) of ``R_ned_frd``. With ``D = diag(1, -1, -1)`` (a rotation of 180 deg
+    about x, mapping NED to NWU and FRD to FLU) our ``rot_wb = D R_ned_frd D``. Position is set to 0
+    (the log is on a bench; EKF2's horizontal position is invalid without GPS).
+    """
+    from pyulog import ULog  # noqa: PLC0415 - optional heavy import
+
+    ulog = ULog(str(path), ["vehicle_attitude"])
+    data = next(d for d in ulog.data_list if d.name == "vehicle_attitude").data
+    t_s = np.asarray(data["timestamp"], dtype=np.float64) / 1e6
+    q = np.column_stack([np.asarray(data[f"q[{k}]"], dtype=np.float64) for k in range(4)])
+    d = Rotation.from_euler("x", math.pi)
+    rot = d * Rotation.from_quat(q, scalar_first=True) * d
+    keep = np.concatenate(([True], np.diff(t_s) > 0))
+    return GroundTruth(
+        t_s=t_s[keep],
+        pos_w_m=np.zeros((int(keep.sum()), 3)),
+        quat_wxyz=rot.as_quat(scalar_first=True)[keep],
+        meta={"source": f"{path.name} vehicle_attitude (PX4 EKF2)", "frame": "NED/FRD converted to NWU/FLU"},
+    )
+
+
+def _px4(ctx: _Ctx) -> Iterator[SuiteRow]:
+    name = "px4_sample"
+    path = ctx.data_dir / "px4_pyulog_samples" / "sample.ulg"
+    base = SuiteRow(
+        dataset=name,
+        group=name,
+        method="",
+        status="ok",
+        imu_file=_rel(ctx, path),
+        truth="attitude: PX4 EKF2 vehicle_attitude (q_NED<-FRD -> NWU/FLU); position: 0 (on a bench)",
+        alignment="origin-yaw",
+        notes="69 s, rotated by hand 2.4-6.3 s, else still; end-point error = final displacement",
+    )
+    if not path.is_file():
+        yield from _skip(name, name, ctx.methods, f"missing {path}")
+        return
+    log, truth = _read(path), _px4_attitude_truth(path)
+    yield from _per_method(ctx, base, log, _evaluated(truth))
+
+
+def _loop_closure(label: str) -> Callable[[Trajectory], tuple[dict[str, Any], EvaluationReport | None, str]]:
+    def work(traj: Trajectory) -> tuple[dict[str, Any], EvaluationReport | None, str]:
+        d = traj.pos_w_m[-1] - traj.pos_w_m[0]
+        closure = float(np.linalg.norm(d))
+        path = traj.path_length_m
+        metrics = {
+            "loop_closure_m": closure,
+            "loop_closure_horizontal_m": float(np.hypot(d[0], d[1])),
+            "final_displacement_m": d.tolist(),
+            "our_path_length_m": path,
+            "loop_closure_pct_of_walk": 100.0 * closure / XIO_WALK_M[label],
+            "walk_length_m": XIO_WALK_M[label],
+            "published_m": XIO_PUBLISHED_M[label],
+            "duration_s": float(traj.t_s[-1] - traj.t_s[0]),
+            "stationary_fraction": float(np.mean(traj.stationary)),
+        }
+        return metrics, None, ""
+
+    return work
+
+
+def _xio(ctx: _Ctx) -> Iterator[SuiteRow]:
+    folder = ctx.data_dir / "xio_gait_tracking_ngimu"
+    for label in ("short_walk", "long_walk"):
+        name = f"xio_{label}"
+        path = folder / f"{label}.csv"
+        base = SuiteRow(
+            dataset=name,
+            group=name,
+            method="",
+            status="ok",
+            imu_file=_rel(ctx, path),
+            truth="loop closure: final displacement = 0",
+            alignment="none (final minus first position)",
+            notes=f"foot-mounted NGIMU, ~{XIO_WALK_M[label]:g} m loop; published (Gait-Tracking) "
+            f"{XIO_PUBLISHED_M[label]} m",
+        )
+        if not path.is_file():
+            yield from _skip(name, name, ctx.methods, f"missing {path}")
+            continue
+
+        def rows(path: Path = path, base: SuiteRow = base, label: str = label) -> Iterator[SuiteRow]:
+            log = _read(path)
+            yield from _per_method(ctx, base, log, _loop_closure(label))
+
+        yield from _guarded(ctx, name, name, rows)
+
+
+def _ansfl_nav_kw(log: ImuLog) -> dict[str, Any]:
+    from imunav.calibrate import StaticSettings  # noqa: PLC0415
+    from imunav.pipeline import NavSettings  # noqa: PLC0415
+
+    relaxed = StaticSettings(
+        max_gyro_std_radps=math.inf, max_accel_std_mps2=math.inf, gravity_range_mps2=(5.0, 15.0)
+    )
+    t0 = float(log.t_s[0])
+    return {"static": (t0, t0 + ANSFL_STATIC_S), "settings": NavSettings(static=relaxed)}
+
+
+def _ansfl(ctx: _Ctx) -> Iterator[SuiteRow]:
+    root = ctx.data_dir / "ansfl_quadrotor_dji_phantom4_xsens_dot"
+    if not root.is_dir():
+        yield from _skip("ansfl", "ansfl", ctx.methods, f"missing {root}")
+        return
+    note = (
+        f"no static period: auto calibration fails; calibrated on the first {ANSFL_STATIC_S:g} s "
+        "in flight with quietness checks off (bias absorbs the motion); starts at 3-8 m/s but "
+        "navigation starts at v = 0, so v0*t dominates; truth attitude is the drone's, not the IMU's"
+    )
+    for kind, group in (("StraightLine", "ansfl_straight"), ("Horizontal", "ansfl_horizontal")):
+        folder = root / kind
+        paths = sorted(
+            (p for p in folder.glob("path_*") if p.is_dir()), key=lambda p: int(p.name.split("_")[-1])
+        )
+        for seg in paths:
+            name = f"{group}_{seg.name}"
+            imu, gt = seg / "IMU_1.csv", seg / "GT.csv"
+            base = SuiteRow(
+                dataset=name,
+                group=group,
+                method="",
+                status="ok",
+                imu_file=_rel(ctx, imu),
+                truth="DJI RTK-GNSS log, 10 Hz (GT.csv)",
+                alignment="origin-yaw",
+                notes="",
+            )
+            if not imu.is_file() or not gt.is_file():
+                yield from _skip(name, group, ctx.methods, f"missing {imu} or {gt}")
+                continue
+
+            def rows(imu: Path = imu, gt: Path = gt, base: SuiteRow = base) -> Iterator[SuiteRow]:
+                log = _read(imu, time_units="s", gyro_units="deg/s", accel_units="m/s2")
+                truth = _read_truth(gt)
+                kw = _ansfl_nav_kw(log)
+                yield from _per_method(
+                    replace(ctx, plots=False),
+                    base,
+                    log,
+                    _evaluated(truth),
+                    nav_kw=None,
+                    fallback_kw=kw,
+                    fallback_note=note,
+                )
+
+            yield from _guarded(ctx, name, group, rows)
+
+
+def _odometry_truth(path: Path, topic: str) -> GroundTruth:
+    """Wheel odometry (``nav_msgs/Odometry`` pose, header stamps) as a rough reference."""
+    from rosbags.highlevel import AnyReader  # noqa: PLC0415 - optional heavy import
+
+    t: list[float] = []
+    pos: list[list[float]] = []
+    quat: list[list[float]] = []
+    with AnyReader([path]) as reader:
+        conns = [c for c in reader.connections if c.topic == topic]
+        for conn, _t_ns, raw in reader.messages(connections=conns):
+            msg: Any = reader.deserialize(raw, conn.msgtype)
+            stamp = msg.header.stamp
+            p, q = msg.pose.pose.position, msg.pose.pose.orientation
+            t.append(stamp.sec + stamp.nanosec * 1e-9)
+            pos.append([p.x, p.y, p.z])
+            quat.append([q.w, q.x, q.y, q.z])
+    ta = np.asarray(t)
+    order = np.argsort(ta, kind="stable")
+    ta = ta[order]
+    keep = np.concatenate(([True], np.diff(ta) > 0))
+    q_arr = np.asarray(quat)[order][keep]
+    norm = np.linalg.norm(q_arr, axis=1)
+    if np.any(norm < 0.5):
+        q_arr = None  # type: ignore[assignment]
+    return GroundTruth(
+        t_s=ta[keep],
+        pos_w_m=np.asarray(pos)[order][keep],
+        quat_wxyz=q_arr,
+        meta={"source": f"{path.name} {topic} (wheel odometry)"},
+    )
+
+
+def _bags(ctx: _Ctx) -> Iterator[SuiteRow]:
+    folder = ctx.data_dir / "robot_localization_bags"
+    for label, topic, desc in (
+        ("test1", "/husky_velocity_controller/odom", "Husky, 395 s, IMU 30 Hz, gravity on +y"),
+        ("test2", "/jackal_velocity_controller/odom", "Jackal, 61 s, IMU 50 Hz"),
+    ):
+        name = f"rl_{label}"
+        path = folder / f"{label}.bag"
+        base = SuiteRow(
+            dataset=name,
+            group=name,
+            method="",
+            status="ok",
+            imu_file=_rel(ctx, path) + " /imu/data",
+            truth=f"wheel odometry {topic} (rough reference, not truth)",
+            alignment="origin-yaw",
+            notes=f"ground robot moving almost from the start; {desc}; the odometry attitude is the "
+            "robot base's, not the IMU's (mounting differs), so the attitude columns are not IMU errors",
+        )
+        if not path.is_file():
+            yield from _skip(name, name, ctx.methods, f"missing {path}")
+            continue
+
+        def rows(path: Path = path, base: SuiteRow = base, topic: str = topic) -> Iterator[SuiteRow]:
+            log = _read(path, topic="/imu/data")
+            truth = _odometry_truth(path, topic)
+            t0 = float(log.t_s[0])
+            kw = _ansfl_nav_kw(log) | {"static": (t0, t0 + ANSFL_STATIC_S)}
+            yield from _per_method(
+                replace(ctx, plots=False),
+                base,
+                log,
+                _evaluated(truth),
+                fallback_kw=kw,
+                fallback_note=f"no static period found: calibrated on the first {ANSFL_STATIC_S:g} s, "
+                "quietness checks off",
+            )
+
+        yield from _guarded(ctx, name, name, rows)
+
+
+#: Dataset groups in table order; ``run_suite(only=...)`` selects by these keys.
+DATASETS: dict[str, Runner] = {
+    "euroc_V1_01": _euroc_v101,
+    "euroc_V1_02": _euroc_v102,
+    "px4_sample": _px4,
+    "xio": _xio,
+    "ansfl": _ansfl,
+    "robot_localization": _bags,
+}
+
+
+# --------------------------------------------------------------------------------------------------
+# the table
+# --------------------------------------------------------------------------------------------------
+
+
+def _fmt(x: Any, spec: str = ".3f") -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "-"
+    return format(x, spec)
+
+
+def _drift_cell(metrics: dict[str, Any], horizon: float, reinit: bool = False) -> str:
+    for d in metrics.get("drift", []):
+        if abs(d["horizon_s"] - horizon) < 1e-9:
+            if reinit:
+                return f"{_fmt(d['median_vel_reinit_m'], '.2f')} / {_fmt(d['p90_vel_reinit_m'], '.2f')}"
+            return f"{d['median_m']:.2f} / {d['p90_m']:.2f}"
+    return "-"
+
+
+def _cells(r: SuiteRow) -> list[str]:
+    m = r.metrics
+    if "loop_closure_m" in m:
+        return [
+            _fmt(m["duration_s"], ".1f"),
+            _fmt(m["stationary_pct"], ".0f"),
+            "-",
+            f"**{m['loop_closure_m']:.3f}** loop closure ({m['loop_closure_pct_of_walk']:.1f} % of "
+            f"~{m['walk_length_m']:g} m)",
+            "-",
+            "-",
+            "-",
+            "-",
+            *["-"] * (len(HORIZONS_S) + len(REINIT_HORIZONS_S)),
+            "-",
+            f"published {m['published_m']:.3f} m",
+        ]
+    acc = " / ".join(_fmt(a, ".1f") for a in m.get("accuracy_pct", [None] * 3))
+    att = m.get("att_rmse_deg")
+    bias = m.get("gyro_bias_rmse_b_radps")
+    pct = m.get("end_point_error_pct")
+    epe = f"{m['end_point_error_m']:.3f}" + (f" ({pct:.1f} %)" if pct is not None else "")
+    return [
+        _fmt(m["duration_s"], ".1f"),
+        _fmt(m["stationary_pct"], ".0f"),
+        _fmt(m["truth_path_length_m"], ".1f"),
+        epe,
+        acc,
+        _fmt(m["ate_m"], ".3f"),
+        _fmt(m.get("tilt_rmse_deg"), ".2f"),
+        "-" if att is None else f"{att[2]:.2f}",
+        *[_drift_cell(m, h) for h in HORIZONS_S],
+        *[_drift_cell(m, h, reinit=True) for h in REINIT_HORIZONS_S],
+        "-" if bias is None else " / ".join(f"{math.degrees(b):.3f}" for b in bias),
+        "",
+    ]
+
+
+_HEADER = [
+    "dataset",
+    "method",
+    "status",
+    "span (s)",
+    "still %",
+    "truth path (m)",
+    "end-point err (m)",
+    "accuracy x/y/z (%)",
+    "ATE (m)",
+    "roll/pitch (tilt) RMSE (deg)",
+    "yaw RMSE (deg)",
+    *[f"drift {h:g} s med / p90 (m)" for h in HORIZONS_S],
+    *[f"drift {h:g} s, velocity re-init, med / p90 (m)" for h in REINIT_HORIZONS_S],
+    "gyro bias RMSE x/y/z (deg/s)",
+    "reference / reason",
+]
+
+
+def _group_summary(rows: list[SuiteRow]) -> list[str]:
+    """One line per method for a group of segments: medians over the segments that ran."""
+    ok = [r for r in rows if r.status == "ok"]
+    bad = [r for r in rows if r.status != "ok"]
+    if not ok:
+        return ["-"] * (len(_HEADER) - 4) + ["; ".join(sorted({r.reason for r in bad}))[:200]]
+
+    def med(key: str, sub: int | None = None) -> float | None:
+        vals = []
+        for r in ok:
+            v = r.metrics.get(key)
+            if sub is not None and v is not None:
+                v = v[sub]
+            if v is not None:
+                vals.append(float(v))
+        return float(np.median(vals)) if vals else None
+
+    def drift(h: float, reinit: bool = False) -> str:
+        med_v, p90_v = [], []
+        suffix = "_vel_reinit_m" if reinit else "_m"
+        for r in ok:
+            for d in r.metrics.get("drift", []):
+                if abs(d["horizon_s"] - h) < 1e-9 and d["median" + suffix] is not None:
+                    med_v.append(d["median" + suffix])
+                    p90_v.append(d["p90" + suffix])
+        return f"{np.median(med_v):.2f} / {np.median(p90_v):.2f}" if med_v else "-"
+
+    epe, pct = med("end_point_error_m"), med("end_point_error_pct")
+    acc = " / ".join(_fmt(med("accuracy_pct", k), ".1f") for k in range(3))
+    return [
+        _fmt(med("duration_s"), ".1f"),
+        _fmt(med("stationary_pct"), ".0f"),
+        _fmt(med("truth_path_length_m"), ".1f"),
+        f"{_fmt(epe)} ({_fmt(pct, '.1f')} %)",
+        acc,
+        _fmt(med("ate_m")),
+        _fmt(med("tilt_rmse_deg"), ".2f"),
+        _fmt(med("att_rmse_deg", 2), ".2f"),
+        *[drift(h) for h in HORIZONS_S],
+        *[drift(h, reinit=True) for h in REINIT_HORIZONS_S],
+        "-",
+        f"median of {len(ok)} segments" + (f"; {len(bad)} failed" if bad else ""),
+    ]
+
+
+def _markdown(rows: Sequence[SuiteRow], data_dir: Path, methods: Sequence[str]) -> str:
+    lines = [
+        "# imunav on real recordings",
+        "",
+        f"Data: `{data_dir}` (see SOURCES.md there). Methods: {', '.join(methods)}. "
+        "Metrics: `imunav.evaluate` (origin-yaw alignment unless stated: truth's initial position and "
+        "yaw set to ours at the first common sample, roll/pitch never aligned). Drift after h s: our "
+        "position change over windows of h s minus the truth's, heading re-initialised at each window "
+        "start (not velocity, so it includes the velocity error accumulated before the window); the "
+        "'velocity re-init' columns also remove that velocity error at the window start. Windows every "
+        "min(h/2, 1 s); medians over segments for the ANSFL groups (per-segment rows in the JSON). "
+        "'still %': share of samples the stationary detector (Alg. 1) called at rest. Accuracy: the paper's "
+        "100 (1 - |final - true| / |true|) per axis on the final displacement, '-' where |true| < 0.1 m.",
+        "",
+        "| " + " | ".join(_HEADER) + " |",
+        "|" + "---|" * len(_HEADER),
+    ]
+    groups: dict[str, list[SuiteRow]] = {}
+    for r in rows:
+        groups.setdefault(r.group, []).append(r)
+    for group, grows in groups.items():
+        if len({r.dataset for r in grows}) > 1:  # a group of segments: one summary line per method
+            for m in methods:
+                mrows = [r for r in grows if r.method == m]
+                status = "ok" if any(r.status == "ok" for r in mrows) else mrows[0].status if mrows else "-"
+                lines.append("| " + " | ".join([f"{group} (all)", m, status, *_group_summary(mrows)]) + " |")
+            continue
+        for r in grows:
+            cells = _cells(r) if r.status == "ok" else ["-"] * (len(_HEADER) - 4) + [r.reason]
+            if r.status == "ok" and "calibrated on the first" in r.notes:
+                cells[-1] = (cells[-1] + "; " if cells[-1] else "") + "static= window (no static period)"
+            elif r.status == "ok" and "documented static" in r.notes:
+                cells[-1] = (cells[-1] + "; " if cells[-1] else "") + "static= documented 0-3 s"
+            lines.append("| " + " | ".join([r.dataset, r.method, r.status, *cells]) + " |")
+    lines += [
+        "",
+        "## Datasets",
+        "",
+        "| dataset | IMU file | truth / reference | alignment | notes |",
+        "|---|---|---|---|---|",
+    ]
+    seen: set[str] = set()
+    for r in rows:
+        key = r.group if len({x.dataset for x in groups[r.group]}) > 1 else r.dataset
+        if key in seen:
+            continue
+        seen.add(key)
+        notes, imu = r.notes or r.reason, r.imu_file
+        if key != r.dataset:
+            n = len({x.dataset for x in groups[r.group]})
+            imu = f"{n} segments, e.g. {r.imu_file}"
+            notes = next((x.notes for x in groups[r.group] if x.notes), notes)
+        lines.append(f"| {key} | {imu} | {r.truth} | {r.alignment} | {notes} |")
+    return "\n".join(lines) + "\n"
+
+
+def run_suite(
+    data_dir: Path,
+    out_dir: Path,
+    methods: Sequence[str] = METHODS,
+    *,
+    only: Sequence[str] | None = None,
+    plots: bool = True,
+) -> SuiteResult:
+    """Run every real dataset under ``data_dir`` with every method and write one table.
+
+    Parameters
+    ----------
+    data_dir : Path
+        ``../shared/data`` (layout in its SOURCES.md).
+    out_dir : Path
+        Where ``eval_real.md``, ``eval_real.json`` (and ``plots/*.png``) are written; created.
+    methods : sequence of str
+        Navigation methods (``imunav.methods``).
+    only : sequence of str, optional
+        Keys of :data:`DATASETS` to run (default all).
+    plots : bool
+        Write an error-over-time PNG per evaluated EuRoC/PX4 row.
+
+    Returns
+    -------
+    SuiteResult
+        Every row (ok / skipped / failed with the reason); never raises for a dataset's failure.
+    """
+    data_dir, out_dir = Path(data_dir), Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    keys = list(DATASETS) if only is None else list(only)
+    if unknown := [k for k in keys if k not in DATASETS]:
+        raise ValueError(f"unknown datasets {unknown}; choose from {', '.join(DATASETS)}")
+    ctx = _Ctx(data_dir=data_dir, out_dir=out_dir, methods=tuple(methods), plots=plots)
+    rows: list[SuiteRow] = []
+    with warnings.catch_warnings():
+        # readers warn about repairs (duplicate rows, gaps); they are kept in each row's metrics
+        warnings.simplefilter("ignore", ImuNavWarning)
+        for key in keys:
+            if not data_dir.is_dir():
+                rows.extend(_skip(key, key, ctx.methods, f"data folder {data_dir} not found"))
+                continue
+            rows.extend(_guarded(ctx, key, key, lambda key=key: DATASETS[key](ctx)))  # type: ignore[misc]
+    result = SuiteResult(
+        rows=tuple(rows),
+        markdown_path=out_dir / "eval_real.md",
+        json_path=out_dir / "eval_real.json",
+        data_dir=data_dir,
+    )
+    result.markdown_path.write_text(_markdown(rows, data_dir, ctx.methods), encoding="utf-8")
+    result.json_path.write_text(
+        json.dumps(result.as_dict(), indent=1, default=_json_default), encoding="utf-8"
+    )
+    return result
+
+
+def _json_default(obj: object) -> Any:
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, ImuNavError | Path):
+        return str(obj)
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
