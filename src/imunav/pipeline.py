@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from imunav import fastpath
 from imunav.calibrate import StaticSettings, calibrate
 from imunav.frames import level_from_specific_force
 from imunav.kalman import AccelKfSettings, GyroKfSettings, accel_filter, gyro_filter
@@ -75,6 +76,32 @@ def navigate(
 ) -> Trajectory:
     """Drift-compensated trajectory of an IMU log.
 
+    The kf methods (ZVC mode "zupt", no low-pass) run the same stages fused in numba
+    (:mod:`imunav.fastpath`); :func:`navigate_staged` is the stage-by-stage oracle they are
+    tested against. Parameters as :func:`navigate_staged`.
+    """
+    s = settings or NavSettings()
+    m = get_method(method)
+    if m.kalman and not m.lowpass and s.zvc.mode == "zupt":
+        calib = calibration or calibrate(log, static, s.static)
+        log, _cal_lo, cal_hi = _trim_to_static(log, calib)
+        if causal:
+            return fastpath.navigate_causal(log, calib, m, s, cal_hi)
+        return fastpath.navigate_offline(log, calib, m, s, cal_hi)
+    return navigate_staged(log, method, settings, static=static, causal=causal, calibration=calibration)
+
+
+def navigate_staged(
+    log: ImuLog,
+    method: str = DEFAULT_METHOD,
+    settings: NavSettings | None = None,
+    *,
+    static: tuple[float, float] | None = None,
+    causal: bool = False,
+    calibration: Calibration | None = None,
+) -> Trajectory:
+    """Drift-compensated trajectory of an IMU log, one stage at a time over whole arrays.
+
     Parameters
     ----------
     log : ImuLog
@@ -84,8 +111,10 @@ def navigate(
         The static period to calibrate from; found automatically at the start when omitted.
         Navigation starts at its beginning.
     causal : bool
-        Use only past samples at every step (trailing windows, constant bias, no detrending):
-        what the streaming :class:`~imunav.streaming.Navigator` computes.
+        Use only past samples at every step (trailing windows, constant bias, no detrending).
+        For the kf methods :func:`navigate` then computes exactly what the streaming
+        :class:`~imunav.streaming.Navigator` does (rules in :mod:`imunav.fastpath`); this staged
+        version sizes windows with the whole log's median step and delays onsets per run.
     calibration : Calibration, optional
         A calibration made before (skips the static-period search).
     """

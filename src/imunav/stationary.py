@@ -18,6 +18,7 @@ detector is the same mask shifted back by half a window.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -83,10 +84,45 @@ class Thresholds:
     accel_norm_mps2: float
 
 
+@kernel
+def _count_steps(t_s: NDArray[np.float64], lo: float, hi: float) -> tuple[int, int]:
+    """Number of steps t[k+1] - t[k] below ``lo`` and at most ``hi``."""
+    below = 0
+    upto = 0
+    for k in range(t_s.shape[0] - 1):
+        d = t_s[k + 1] - t_s[k]
+        below += d < lo
+        upto += d <= hi
+    return below, upto
+
+
+def steps_from_median(t_s: FloatArray, steps: Callable[[float], int]) -> int:
+    """``steps(median(diff(t_s)))`` for a ``steps`` that is monotone in the step, without a full sort.
+
+    Speed only (same integer): the median of a subsample gives a narrow bracket; one counting pass
+    proves the median inside it, and when ``steps`` agrees at both ends that is the answer.
+    Otherwise (or for short logs) the exact median is computed.
+    """
+    m = t_s.size - 1
+    if m >= 4096:
+        idx = np.linspace(0, m - 1, 2049).astype(np.int64)
+        est = float(np.median(t_s[idx + 1] - t_s[idx]))
+        for rel in (1e-6, 1e-3, 3e-2):
+            lo, hi = est * (1.0 - rel), est * (1.0 + rel)
+            below, upto = _count_steps(t_s, lo, hi)
+            if below <= (m - 1) // 2 and m // 2 < upto:  # both middle order statistics in [lo, hi]
+                if steps(lo) == steps(hi):
+                    return steps(lo)
+                break
+    dt = float(np.median(np.diff(t_s))) if t_s.size > 1 else 1.0
+    return steps(dt)
+
+
 def window_samples(t_s: FloatArray, window_s: float) -> int:
     """Window length in samples for a window of ``window_s`` seconds (at least 2)."""
-    dt = float(np.median(np.diff(t_s))) if t_s.size > 1 else 1.0
-    return max(2, round(window_s / dt))
+    if t_s.size < 2:
+        return max(2, round(window_s))
+    return max(2, steps_from_median(t_s, lambda dt: round(window_s / dt)))
 
 
 def thresholds(calib: Calibration, settings: StationarySettings) -> Thresholds:

@@ -2,7 +2,10 @@
 
 One kernel serves batch and streaming: the filter state lives in a flat float64 array that the
 kernel reads and writes, so a log can be processed in one call or chunk by chunk with identical
-numbers. :mod:`imunav.kalman.reference` holds the plain matrix-form loop these are tested against.
+numbers. The per-sample steps (:func:`gyro_step`, :func:`accel_step`) are the only
+implementation of the filters' maths; the loops below, the fused navigation kernels of
+:mod:`imunav.fastpath` and the streaming :class:`~imunav.streaming.Navigator` all call them.
+:mod:`imunav.kalman.reference` holds the plain matrix-form loop these are tested against.
 
 State layouts (indices into the state array):
 
@@ -36,20 +39,111 @@ def _wrap(a: float) -> float:
 
 
 @kernel
-def _euler_rates(
-    roll: float, pitch: float, p: float, q: float, r: float
+def _euler_rates(  # noqa: PLR0917
+    sr: float, cr: float, sp: float, cp: float, p: float, q: float, r: float
 ) -> tuple[float, float, float]:
-    """Body rates -> (roll, pitch, yaw) rates for rot_wb = Rz Ry Rx (see frames.body_rates_to_euler_rates)."""
-    sr = math.sin(roll)
-    cr = math.cos(roll)
-    cp = math.cos(pitch)
-    tp = math.tan(pitch)
+    """Body rates -> (roll, pitch, yaw) rates for rot_wb = Rz Ry Rx (see frames.body_rates_to_euler_rates).
+
+    Takes sin/cos of roll and pitch so callers can reuse them (tan(pitch) = sin / cos).
+    """
     qr = q * sr + r * cr
-    return p + qr * tp, q * cr - r * sr, qr / cp
+    return p + qr * (sp / cp), q * cr - r * sr, qr / cp
 
 
 @kernel
-def gyro_kf_kernel(
+def gyro_step(  # noqa: PLR0917
+    state: NDArray[np.float64],
+    t: float,
+    p: float,
+    q: float,
+    r: float,
+    still: bool,
+    tilt_roll: float,
+    tilt_pitch: float,
+    tilt_from_gravity: bool,
+    gamma: float,
+    r0: float,
+    r1: float,
+    r2: float,
+) -> tuple[float, float, float, float]:
+    """One sample of the three gyro filters (paper eq. 4-7), in place on ``state``.
+
+    ``(p, q, r)`` is the calibrated body rate of the sample, rad/s; ``still`` says whether the
+    stationary measurement is applied; ``tilt_roll``, ``tilt_pitch`` are the gravity direction's
+    roll and pitch (used only when ``still and tilt_from_gravity``); ``r0..r2`` are R of eq. (7).
+
+    Returns sin(roll), cos(roll), sin(pitch), cos(pitch) of the angles *before* the step
+    (those of the previous sample; all zero on the first sample, which only initialises).
+    """
+    sr = 0.0
+    cr = 0.0
+    sp = 0.0
+    cp = 0.0
+    if state[G_STARTED] > 0.0:
+        dt = t - state[G_T]
+        a0 = state[G_ANGLE]
+        a1 = state[G_ANGLE + 1]
+        b0 = state[G_BIAS]
+        b1 = state[G_BIAS + 1]
+        b2 = state[G_BIAS + 2]
+        sr = math.sin(a0)
+        cr = math.cos(a0)
+        sp = math.sin(a1)
+        cp = math.cos(a1)
+        u0, u1, _u2 = _euler_rates(sr, cr, sp, cp, p, q, r)
+        # midpoint rule: the Euler rates at the middle of the interval
+        m0 = a0 + 0.5 * dt * (u0 - b0)
+        m1 = a1 + 0.5 * dt * (u1 - b1)
+        u0, u1, u2 = _euler_rates(math.sin(m0), math.cos(m0), math.sin(m1), math.cos(m1), p, q, r)
+        # paper eq. (4): chi_{k+1} = A chi_k + B u_k, per axis
+        state[G_ANGLE] = a0 + dt * (u0 - b0)
+        state[G_ANGLE + 1] = a1 + dt * (u1 - b1)
+        state[G_ANGLE + 2] = _wrap(state[G_ANGLE + 2] + dt * (u2 - b2))
+        for i in range(3):
+            j = G_P + 3 * i
+            p00 = state[j]
+            p01 = state[j + 1]
+            p11 = state[j + 2]
+            # P = A P A^T + Q, Q = gamma I (paper eq. 6)
+            state[j] = p00 - 2.0 * dt * p01 + dt * dt * p11 + gamma
+            state[j + 1] = p01 - dt * p11
+            state[j + 2] = p11 + gamma
+    else:
+        state[G_STARTED] = 1.0
+    state[G_T] = t
+    if still:
+        if state[G_WAS_STILL] == 0.0:
+            for i in range(3):
+                state[G_HELD + i] = state[G_ANGLE + i]
+        for i in range(3):
+            if tilt_from_gravity and i == 0:
+                z = tilt_roll
+            elif tilt_from_gravity and i == 1:
+                z = tilt_pitch
+            else:
+                z = state[G_HELD + i]
+            r_i = r0 if i == 0 else (r1 if i == 1 else r2)
+            # paper eq. (5): y = C chi + v, C = [1, 0]; R = cov(omega_i) (eq. 7)
+            y = _wrap(z - state[G_ANGLE + i])
+            j = G_P + 3 * i
+            p00 = state[j]
+            p01 = state[j + 1]
+            p11 = state[j + 2]
+            s = p00 + r_i
+            k0 = p00 / s
+            k1 = p01 / s
+            state[G_ANGLE + i] += k0 * y
+            state[G_BIAS + i] += k1 * y
+            state[j] = (1.0 - k0) * p00
+            state[j + 1] = (1.0 - k0) * p01
+            state[j + 2] = p11 - k1 * p01
+        state[G_ANGLE + 2] = _wrap(state[G_ANGLE + 2])
+    state[G_WAS_STILL] = 1.0 if still else 0.0
+    return sr, cr, sp, cp
+
+
+@kernel
+def gyro_kf_kernel(  # noqa: PLR0917
     t_s: NDArray[np.float64],
     rate_b: NDArray[np.float64],
     tilt_meas: NDArray[np.float64],
@@ -71,99 +165,130 @@ def gyro_kf_kernel(
     """
     n = t_s.shape[0]
     for k in range(n):
-        t = t_s[k]
-        if state[G_STARTED] > 0.0:
-            dt = t - state[G_T]
-            p = rate_b[k, 0]
-            q = rate_b[k, 1]
-            r = rate_b[k, 2]
-            a0 = state[G_ANGLE]
-            a1 = state[G_ANGLE + 1]
-            b0 = state[G_BIAS]
-            b1 = state[G_BIAS + 1]
-            b2 = state[G_BIAS + 2]
-            u0, u1, _u2 = _euler_rates(a0, a1, p, q, r)
-            m0 = a0 + 0.5 * dt * (u0 - b0)
-            m1 = a1 + 0.5 * dt * (u1 - b1)
-            u0, u1, u2 = _euler_rates(m0, m1, p, q, r)
-            # paper eq. (4): chi_{k+1} = A chi_k + B u_k, per axis
-            state[G_ANGLE] = a0 + dt * (u0 - b0)
-            state[G_ANGLE + 1] = a1 + dt * (u1 - b1)
-            state[G_ANGLE + 2] = _wrap(state[G_ANGLE + 2] + dt * (u2 - b2))
-            for i in range(3):
-                j = G_P + 3 * i
-                p00 = state[j]
-                p01 = state[j + 1]
-                p11 = state[j + 2]
-                # P = A P A^T + Q, Q = gamma I (paper eq. 6)
-                state[j] = p00 - 2.0 * dt * p01 + dt * dt * p11 + gamma
-                state[j + 1] = p01 - dt * p11
-                state[j + 2] = p11 + gamma
-        else:
-            state[G_STARTED] = 1.0
-        state[G_T] = t
         still = use_updates and stationary[k]
-        if still:
-            if state[G_WAS_STILL] == 0.0:
-                for i in range(3):
-                    state[G_HELD + i] = state[G_ANGLE + i]
-            for i in range(3):
-                if tilt_from_gravity and i < 2:
-                    z = tilt_meas[k, i]
-                else:
-                    z = state[G_HELD + i]
-                # paper eq. (5): y = C chi + v, C = [1, 0]; R = cov(omega_i) (eq. 7)
-                y = _wrap(z - state[G_ANGLE + i])
-                j = G_P + 3 * i
-                p00 = state[j]
-                p01 = state[j + 1]
-                p11 = state[j + 2]
-                s = p00 + r_meas[i]
-                k0 = p00 / s
-                k1 = p01 / s
-                state[G_ANGLE + i] += k0 * y
-                state[G_BIAS + i] += k1 * y
-                state[j] = (1.0 - k0) * p00
-                state[j + 1] = (1.0 - k0) * p01
-                state[j + 2] = p11 - k1 * p01
-            state[G_ANGLE + 2] = _wrap(state[G_ANGLE + 2])
-        state[G_WAS_STILL] = 1.0 if still else 0.0
+        gyro_step(
+            state,
+            t_s[k],
+            rate_b[k, 0],
+            rate_b[k, 1],
+            rate_b[k, 2],
+            still,
+            tilt_meas[k, 0],
+            tilt_meas[k, 1],
+            tilt_from_gravity,
+            gamma,
+            r_meas[0],
+            r_meas[1],
+            r_meas[2],
+        )
         for i in range(3):
             euler_out[k, i] = state[G_ANGLE + i]
             bias_out[k, i] = state[G_BIAS + i]
 
 
 @kernel
-def _update3(state: NDArray[np.float64], x0: int, p0: int, j: int, z: float, r: float) -> None:
-    """Scalar measurement of state component j (H = e_j) of a 3-state filter, in place.
+def _update3(state: NDArray[np.float64], x0: int, p0: int, j: int, z: float, r: float) -> None:  # noqa: PLR0917
+    """Scalar measurement of state component j in {0, 1} (H = e_j) of a 3-state filter, in place.
 
-    P is stored as its upper triangle (00, 01, 02, 11, 12, 22) at ``p0``.
+    P is stored as its upper triangle (00, 01, 02, 11, 12, 22) at ``p0``; the state components
+    at ``x0``, ``x0 + 3``, ``x0 + 6``. P <- P - K (H P), K = P H^T / (H P H^T + r).
     """
-    P = np.empty((3, 3))
-    idx = p0
-    for a in range(3):
-        for b in range(a, 3):
-            P[a, b] = state[idx]
-            P[b, a] = state[idx]
-            idx += 1
-    s = P[j, j] + r
+    p00 = state[p0]
+    p01 = state[p0 + 1]
+    p02 = state[p0 + 2]
+    p11 = state[p0 + 3]
+    p12 = state[p0 + 4]
+    p22 = state[p0 + 5]
+    if j == 0:  # row j of P
+        h0, h1, h2 = p00, p01, p02
+    else:
+        h0, h1, h2 = p01, p11, p12
+    s = (p00 if j == 0 else p11) + r
     y = z - state[x0 + 3 * j]
-    K0 = P[0, j] / s
-    K1 = P[1, j] / s
-    K2 = P[2, j] / s
+    K0 = h0 / s
+    K1 = h1 / s
+    K2 = h2 / s
     state[x0] += K0 * y
     state[x0 + 3] += K1 * y
     state[x0 + 6] += K2 * y
-    idx = p0
-    for a in range(3):
-        Ka = K0 if a == 0 else (K1 if a == 1 else K2)
-        for b in range(a, 3):
-            state[idx] = P[a, b] - Ka * P[j, b]
-            idx += 1
+    state[p0] = p00 - K0 * h0
+    state[p0 + 1] = p01 - K0 * h1
+    state[p0 + 2] = p02 - K0 * h2
+    state[p0 + 3] = p11 - K1 * h1
+    state[p0 + 4] = p12 - K1 * h2
+    state[p0 + 5] = p22 - K2 * h2
 
 
 @kernel
-def accel_kf_kernel(
+def accel_step(  # noqa: PLR0917
+    state: NDArray[np.float64],
+    t: float,
+    u0: float,
+    u1: float,
+    u2: float,
+    still: bool,
+    beta: float,
+    r_pos0: float,
+    r_pos1: float,
+    r_pos2: float,
+    r_zupt: float,
+) -> None:
+    """One sample of the three accelerometer filters (paper eq. 8-11), in place on ``state``.
+
+    ``(u0, u1, u2)`` is the gravity-free world acceleration of the sample (the filter input u).
+    While ``still``, each axis measures the position held since the period began (R = r_pos)
+    and zero velocity (R = ``r_zupt``).
+    """
+    if state[A_STARTED] > 0.0:
+        dt = t - state[A_T]
+        h = 0.5 * dt * dt
+        for i in range(3):
+            u = u0 if i == 0 else (u1 if i == 1 else u2)
+            pi = state[A_POS + i]
+            vi = state[A_VEL + i]
+            bi = state[A_BIAS + i]
+            # paper eq. (8): zeta_{k+1} = D zeta_k + F u_k
+            state[A_POS + i] = pi + dt * vi - h * bi + h * u
+            state[A_VEL + i] = vi - dt * bi + dt * u
+            # P = D P D^T + beta I (paper eq. 10)
+            j = A_P + 6 * i
+            p00 = state[j]
+            p01 = state[j + 1]
+            p02 = state[j + 2]
+            p11 = state[j + 3]
+            p12 = state[j + 4]
+            p22 = state[j + 5]
+            # rows of D P
+            m00 = p00 + dt * p01 - h * p02
+            m01 = p01 + dt * p11 - h * p12
+            m02 = p02 + dt * p12 - h * p22
+            m11 = p11 - dt * p12
+            m12 = p12 - dt * p22
+            # (D P) D^T, upper triangle
+            state[j] = m00 + dt * m01 - h * m02 + beta
+            state[j + 1] = m01 - dt * m02
+            state[j + 2] = m02
+            state[j + 3] = m11 - dt * m12 + beta
+            state[j + 4] = m12
+            state[j + 5] = p22 + beta
+    else:
+        state[A_STARTED] = 1.0
+    state[A_T] = t
+    if still:
+        if state[A_WAS_STILL] == 0.0:
+            for i in range(3):
+                state[A_HELD + i] = state[A_POS + i]
+        for i in range(3):
+            r_i = r_pos0 if i == 0 else (r_pos1 if i == 1 else r_pos2)
+            # paper eq. (9): z = H zeta + e, H = [1, 0, 0]; R = k cov(a_i) (eq. 11)
+            _update3(state, A_POS + i, A_P + 6 * i, 0, state[A_HELD + i], r_i)
+            # ZVC on velocity (§2.3: "velocity = 0" at rest) as a measurement
+            _update3(state, A_POS + i, A_P + 6 * i, 1, 0.0, r_zupt)
+    state[A_WAS_STILL] = 1.0 if still else 0.0
+
+
+@kernel
+def accel_kf_kernel(  # noqa: PLR0917
     t_s: NDArray[np.float64],
     accel_w: NDArray[np.float64],
     stationary: NDArray[np.bool_],
@@ -178,59 +303,24 @@ def accel_kf_kernel(
 ) -> None:
     """Accelerometer filters of paper eq. (8)-(11) on the three world axes, sample by sample.
 
-    ``accel_w`` (n, 3) is the gravity-free world acceleration (the filter input u). While
-    stationary, each axis measures the position held since the period began (R = ``r_pos``) and
-    zero velocity (R = ``r_zupt``).
+    ``accel_w`` (n, 3) is the gravity-free world acceleration (the filter input u).
     """
     n = t_s.shape[0]
     for k in range(n):
-        t = t_s[k]
-        if state[A_STARTED] > 0.0:
-            dt = t - state[A_T]
-            h = 0.5 * dt * dt
-            for i in range(3):
-                u = accel_w[k, i]
-                pi = state[A_POS + i]
-                vi = state[A_VEL + i]
-                bi = state[A_BIAS + i]
-                # paper eq. (8): zeta_{k+1} = D zeta_k + F u_k
-                state[A_POS + i] = pi + dt * vi - h * bi + h * u
-                state[A_VEL + i] = vi - dt * bi + dt * u
-                # P = D P D^T + beta I (paper eq. 10)
-                j = A_P + 6 * i
-                p00 = state[j]
-                p01 = state[j + 1]
-                p02 = state[j + 2]
-                p11 = state[j + 3]
-                p12 = state[j + 4]
-                p22 = state[j + 5]
-                # rows of D P
-                m00 = p00 + dt * p01 - h * p02
-                m01 = p01 + dt * p11 - h * p12
-                m02 = p02 + dt * p12 - h * p22
-                m11 = p11 - dt * p12
-                m12 = p12 - dt * p22
-                # (D P) D^T, upper triangle
-                state[j] = m00 + dt * m01 - h * m02 + beta
-                state[j + 1] = m01 - dt * m02
-                state[j + 2] = m02
-                state[j + 3] = m11 - dt * m12 + beta
-                state[j + 4] = m12
-                state[j + 5] = p22 + beta
-        else:
-            state[A_STARTED] = 1.0
-        state[A_T] = t
         still = use_updates and stationary[k]
-        if still:
-            if state[A_WAS_STILL] == 0.0:
-                for i in range(3):
-                    state[A_HELD + i] = state[A_POS + i]
-            for i in range(3):
-                # paper eq. (9): z = H zeta + e, H = [1, 0, 0]; R = k cov(a_i) (eq. 11)
-                _update3(state, A_POS + i, A_P + 6 * i, 0, state[A_HELD + i], r_pos[i])
-                # ZVC on velocity (§2.3: "velocity = 0" at rest) as a measurement
-                _update3(state, A_POS + i, A_P + 6 * i, 1, 0.0, r_zupt)
-        state[A_WAS_STILL] = 1.0 if still else 0.0
+        accel_step(
+            state,
+            t_s[k],
+            accel_w[k, 0],
+            accel_w[k, 1],
+            accel_w[k, 2],
+            still,
+            beta,
+            r_pos[0],
+            r_pos[1],
+            r_pos[2],
+            r_zupt,
+        )
         for i in range(3):
             pos_out[k, i] = state[A_POS + i]
             vel_out[k, i] = state[A_VEL + i]
