@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from imunav.errors import SettingsError
+from imunav.frames import euler_to_matrix
 from imunav.records import GroundTruth, ImuLog
 from imunav.sim import SensorErrors, TriadErrors, simulate
 from imunav.sim.errors import realise
@@ -22,11 +23,11 @@ CLEAN = SensorErrors.clean()
 
 
 def _gyro_only(**kwargs: object) -> SensorErrors:
-    return SensorErrors(gyro=TriadErrors(**kwargs), accel=TriadErrors.clean())  # type: ignore[arg-type]
+    return SensorErrors(gyro=TriadErrors(**kwargs), accel=TriadErrors.clean(), mounting_max_rad=0.0)  # type: ignore[arg-type]
 
 
 def _accel_only(**kwargs: object) -> SensorErrors:
-    return SensorErrors(gyro=TriadErrors.clean(), accel=TriadErrors(**kwargs))  # type: ignore[arg-type]
+    return SensorErrors(gyro=TriadErrors.clean(), accel=TriadErrors(**kwargs), mounting_max_rad=0.0)  # type: ignore[arg-type]
 
 
 def _sim(errors: SensorErrors, name: str = "hover-still", **kwargs: object) -> tuple[ImuLog, GroundTruth]:
@@ -167,7 +168,11 @@ def test_same_seed_identical_different_seed_different() -> None:
     ):
         np.testing.assert_array_equal(a, b)
         assert not np.any(a == c)
-    np.testing.assert_array_equal(a_truth.pos_w_m, c_truth.pos_w_m)  # the motion does not depend on the seed
+    # the body's motion does not depend on the seed; the sensor's mounting (drawn per seed) only
+    # re-bases the truth's initial yaw, which leaves distances from the start unchanged
+    np.testing.assert_allclose(
+        np.linalg.norm(a_truth.pos_w_m, axis=1), np.linalg.norm(c_truth.pos_w_m, axis=1), atol=1e-12
+    )
 
 
 def test_turning_one_error_off_keeps_the_others_realisation() -> None:
@@ -199,7 +204,8 @@ def test_presets() -> None:
     assert default.gyro.noise_std == (0.002, 0.002, 0.002)
     assert default.accel.bias_sigma == (0.04, 0.04, 0.04)
     assert default.accel.noise_std == (0.02, 0.02, 0.02)
-    assert default.gyro.misalignment_max_rad == pytest.approx(math.radians(1.0))
+    assert default.gyro.misalignment_max_rad == pytest.approx(math.radians(0.1))
+    assert default.mounting_max_rad == pytest.approx(math.radians(1.0))
     assert 0.001 <= default.gyro.scale_sigma[0] <= 0.003
     assert SensorErrors.mems() == default
     assert SensorErrors.clean().gyro.is_clean
@@ -236,3 +242,25 @@ def test_bad_settings_raise(kwargs: dict[str, object], match: str) -> None:
 
 def test_scalar_settings_broadcast_to_three_axes() -> None:
     assert TriadErrors(noise_std=0.01).noise_std == (0.01, 0.01, 0.01)  # type: ignore[arg-type]
+
+
+def test_mounting_misalignment_keeps_truth_in_the_sensor_frame() -> None:
+    """With only a mounting rotation, readings and truth agree in the sensor's own frame."""
+    errors = SensorErrors(
+        gyro=TriadErrors.clean(), accel=TriadErrors.clean(), mounting_max_rad=math.radians(1.0)
+    )
+    log, truth = simulate("quad-translation", errors=errors, seed=4)
+    mount = np.array(truth.meta["drawn"]["mounting_rotvec_rad"])
+    assert 0 < np.max(np.abs(mount)) <= math.radians(1.0)
+    euler = truth.euler_rad
+    assert euler is not None
+    assert euler[0, 2] == pytest.approx(0.0, abs=1e-12)  # initial yaw of the sensor is 0
+    assert np.max(np.abs(euler[0, :2])) > 1e-4  # the sensor is not level on a level body
+    # at rest the clean accelerometer reads gravity in the sensor frame of the truth attitude
+    f0 = euler_to_matrix(euler[0]).T @ np.array([0.0, 0.0, 9.80665])
+    np.testing.assert_allclose(log.accel_b_mps2[0], f0, atol=1e-12)
+    # thrust along the body z reads ~0 on a body-aligned sensor's x and y (the averaging over a
+    # sample interval leaves ~1e-7 m/s^2), and leaks into a mounted sensor's x and y
+    clean_log, _ = simulate("quad-translation", errors=SensorErrors.clean(), seed=4)
+    assert np.max(np.abs(clean_log.accel_b_mps2[:, :2])) < 1e-6
+    assert np.max(np.abs(log.accel_b_mps2[:, :2])) > 1e-3

@@ -14,6 +14,13 @@ Each triad (gyroscope or accelerometer) reads, per output sample k,
   misalignment / non-orthogonality matrix (``E`` off-diagonal, rad, zero diagonal);
 * ``quant`` rounding to the LSB (off when ``lsb = 0``), ``sat`` clipping to +-``range``.
 
+Beside the triads, ``SensorErrors.mounting_max_rad`` draws a fixed rotation of the sensor against
+the vehicle body (mounting, "axis-to-frame" misalignment: up to 1 deg by default). Truth is then
+expressed in the sensor's own frame (the frame an IMU-only tool knows), so the mounting changes
+which sensor axes see the motion; the triads' own non-orthogonality (``M``, "axis-to-axis",
+0.1 deg by default, an ADIS16448-class figure of 0.05 deg doubled) is an error no IMU-only tool can
+see at rest.
+
 Every constant has a fixed part and a per-seed random part (``bias`` + ``bias_sigma`` N(0, 1), ...).
 Each component draws from its own child generator, so turning one error off (sigma 0) leaves the
 others' realisations unchanged for the same seed.
@@ -127,7 +134,7 @@ class TriadErrors:
             random_walk_per_sqrt_s=_iso(1e-5),
             noise_std=_iso(0.002),
             scale_sigma=_iso(0.002),
-            misalignment_max_rad=1.0 * _DEG,
+            misalignment_max_rad=0.1 * _DEG,
             range=2000.0 * _DEG,
         )
 
@@ -140,7 +147,7 @@ class TriadErrors:
             random_walk_per_sqrt_s=_iso(1e-4),
             noise_std=_iso(0.02),
             scale_sigma=_iso(0.002),
-            misalignment_max_rad=1.0 * _DEG,
+            misalignment_max_rad=0.1 * _DEG,
             range=16.0 * 9.80665,
         )
 
@@ -164,15 +171,27 @@ class SensorErrors:
         Gyroscope errors, rad/s (paper eq. 2).
     accel : TriadErrors
         Accelerometer errors, m/s^2 (paper eq. 1).
+    mounting_max_rad : float
+        Mounting misalignment of the sensor against the body: each rotation-vector component is
+        drawn uniformly in +-this, rad (truth stays in the sensor's own frame).
     """
 
     gyro: TriadErrors = field(default_factory=TriadErrors.mems_gyro)
     accel: TriadErrors = field(default_factory=TriadErrors.mems_accel)
+    mounting_max_rad: float = 1.0 * _DEG
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.mounting_max_rad) and 0.0 <= self.mounting_max_rad <= 0.2):
+            raise SettingsError(f"mounting_max_rad must be in [0, 0.2] rad, got {self.mounting_max_rad!r}")
+
+    def draw_mounting(self, rng: np.random.Generator) -> FloatArray:
+        """Rotation vector (body -> sensor), rad: each component uniform in +-``mounting_max_rad``."""
+        return np.asarray(rng.uniform(-1.0, 1.0, 3) * self.mounting_max_rad, dtype=np.float64)
 
     @classmethod
     def clean(cls) -> SensorErrors:
         """No sensor error: readings are the true averaged signals."""
-        return cls(gyro=TriadErrors.clean(), accel=TriadErrors.clean())
+        return cls(gyro=TriadErrors.clean(), accel=TriadErrors.clean(), mounting_max_rad=0.0)
 
     @classmethod
     def mems(cls) -> SensorErrors:
@@ -193,11 +212,16 @@ class SensorErrors:
         return cls(
             gyro=TriadErrors(bias=(0.0003, -0.0003, 0.00045), noise_std=(0.0007, 0.002, 0.002)),
             accel=TriadErrors(bias_sigma=_iso(0.04), noise_std=_iso(0.02)),
+            mounting_max_rad=0.0,
         )
 
     def as_dict(self) -> dict[str, Any]:
         """Plain-Python view for metadata and JSON."""
-        return {"gyro": self.gyro.as_dict(), "accel": self.accel.as_dict()}
+        return {
+            "gyro": self.gyro.as_dict(),
+            "accel": self.accel.as_dict(),
+            "mounting_max_rad": self.mounting_max_rad,
+        }
 
 
 @dataclass(frozen=True, eq=False)

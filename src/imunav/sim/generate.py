@@ -51,7 +51,7 @@ from imunav.errors import SettingsError
 from imunav.frames import STANDARD_GRAVITY_MPS2, rotation_to_euler
 from imunav.records import BoolArray, FloatArray, GroundTruth, ImuLog
 from imunav.sim.errors import SensorErrors, corrupt, realise
-from imunav.sim.motion import MotionLike, interval_stationary
+from imunav.sim.motion import MotionLike, MountedMotion, interval_stationary
 from imunav.sim.scenarios import get_scenario
 
 #: Key of the per-sample rest mask in ``GroundTruth.meta`` (a read-only (n,) bool array).
@@ -283,7 +283,10 @@ def simulate(
         raise SettingsError(f"seed must be an integer, got {seed!r}")
 
     root = np.random.default_rng(int(seed))
-    gyro_rng, accel_rng, jitter_rng = root.spawn(3)
+    gyro_rng, accel_rng, jitter_rng, mount_rng = root.spawn(4)  # the first three as before
+    mount = errors.draw_mounting(mount_rng)
+    if np.any(mount != 0.0):
+        motion = MountedMotion(motion, Rotation.from_rotvec(mount))
     t = sample_times(motion.duration_s, rate_hz, jitter_std_s=jitter_std_s, rng=jitter_rng)
     clean = clean_signals(motion, t, gravity_mps2=gravity_mps2, oversample=oversample, sampling=sampling)
     gyro_real, gyro_noise = realise(errors.gyro, t, gyro_rng)
@@ -321,7 +324,11 @@ def simulate(
             "frame": "origin at the start, z up (gravity-aligned), initial yaw 0",
             **settings,
             "errors": errors.as_dict(),
-            "drawn": {"gyro": gyro_real.as_dict(), "accel": accel_real.as_dict()},
+            "drawn": {
+                "gyro": gyro_real.as_dict(),
+                "accel": accel_real.as_dict(),
+                "mounting_rotvec_rad": mount.tolist(),
+            },
             STATIONARY_KEY: stationary,
         },
     )

@@ -280,3 +280,43 @@ def interval_stationary(motion: MotionLike, t_lo_s: FloatArray, t_hi_s: FloatArr
     for start, stop in motion.moving_intervals():
         moving |= (t_hi_s > start) & (t_lo_s < stop)
     return ~moving
+
+
+@dataclass(frozen=True)
+class MountedMotion:
+    """The motion of a sensor mounted on a moving body with a fixed rotation ``rot_body_sensor``.
+
+    The sensor sits at the body origin (no lever arm); its attitude is
+    ``rot_w_sensor(t) = rot_wb(t) * rot_body_sensor``. Truth and readings are then in the sensor's
+    own frame, the frame an IMU-only tool knows: the mounting misalignment changes which sensor
+    axes see the motion, not what can be scored.
+    """
+
+    body: MotionLike
+    rot_body_sensor: Rotation
+
+    @property
+    def duration_s(self) -> float:
+        """Length of the motion, s."""
+        return self.body.duration_s
+
+    @property
+    def name(self) -> str:
+        """The body motion's name."""
+        return str(getattr(self.body, "name", type(self.body).__name__))
+
+    def position(self, t_s: ArrayLike) -> FloatArray:
+        """Position of the sensor (= body origin), world frame, m, (n, 3)."""
+        return self.body.position(t_s)
+
+    def velocity(self, t_s: ArrayLike) -> FloatArray:
+        """Velocity, world frame, m/s, (n, 3)."""
+        return self.body.velocity(t_s)
+
+    def rotation(self, t_s: ArrayLike) -> Rotation:
+        """Attitude of the sensor ``rot_w_sensor``."""
+        return self.body.rotation(t_s) * self.rot_body_sensor
+
+    def moving_intervals(self) -> tuple[tuple[float, float], ...]:
+        """Those of the body."""
+        return self.body.moving_intervals()
