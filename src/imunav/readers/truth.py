@@ -8,6 +8,9 @@ EuRoC ``#timestamp [ns], p_RS_R_x [m] .., q_RS_w [] .., v_RS_R_x [m s^-1] .., b_
 b_a_RS_S_x [m s^-2] ..``: position, attitude (scalar first already), velocity and the true sensor
 biases; columns found by name (the Vicon csv has only p and q).
 
+imunav's own trajectory csv (:func:`imunav.writers.write_csv`, the simulator's ``truth.csv``):
+``t_s,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,roll_rad,pitch_rad,yaw_rad[,stationary]``.
+
 ANSFL ``time, ..., compass_heading, pitch, roll [deg], ..., North, East, Down [m]``: NED relative
 to the segment start and DJI attitude of the FRD body in NED. Converted to a z-up world with
 x = East, y = North, z = Up (ENU), and the body to FLU: ``rot_wb = R_enu_ned @ R_ned_frd @ R_frd_flu``
@@ -24,7 +27,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from imunav.errors import ReaderError, RecordError
-from imunav.frames import euler_to_rotation
+from imunav.frames import euler_to_quat_wxyz, euler_to_rotation
 from imunav.readers.common import warn
 from imunav.readers.csvlog import read_header, split_unit
 from imunav.readers.euroc import TRUTH_CANDIDATES, find_in_folder
@@ -45,7 +48,7 @@ _ANSFL: Final = ("time", "compass_heading", "pitch", "roll", "North", "East", "D
 
 
 def read_truth(path: str | Path) -> GroundTruth:
-    """Read a ground-truth file (TUM, EuRoC state/Vicon csv or folder, ANSFL GT csv).
+    """Read a ground-truth file (TUM, EuRoC state/Vicon csv or folder, ANSFL GT csv, imunav csv).
 
     Parameters
     ----------
@@ -80,6 +83,8 @@ def read_truth(path: str | Path) -> GroundTruth:
             return _read_euroc(source, data)
         if all(k in first for k in ("North", "East", "Down")):
             return _read_ansfl(source, data)
+        if first.startswith("t_s,") and "x_m" in first:
+            return _read_imunav_csv(source, data)
         return _read_tum(source, data)
     except RecordError as err:
         raise ReaderError(f"{source}: {err}") from err
@@ -95,6 +100,7 @@ def _first_line(data: bytes) -> str:
 def _columns(source: Path, data: bytes) -> tuple[dict[str, int], Any]:
     header = read_header(data, source)
     index = {split_unit(n)[0].strip(): i for i, n in enumerate(header.names)}
+    index.update({n: i for i, n in enumerate(header.names)})  # "t_s" as written, not "t" + unit
     return index, header
 
 
@@ -232,4 +238,35 @@ def _read_ansfl(source: Path, data: bytes) -> GroundTruth:
             "frame": "NED converted to ENU (x East, y North, z Up); body FRD converted to FLU",
             "warnings": _emit(table),
         },
+    )
+
+
+_IMUNAV_COLS: Final = (
+    "t_s",
+    "x_m",
+    "y_m",
+    "z_m",
+    "vx_mps",
+    "vy_mps",
+    "vz_mps",
+    "roll_rad",
+    "pitch_rad",
+    "yaw_rad",
+)
+
+
+def _read_imunav_csv(source: Path, data: bytes) -> GroundTruth:
+    index, header = _columns(source, data)
+    missing = [n for n in _IMUNAV_COLS if n not in index]
+    if missing:
+        raise ReaderError(f"{source}: imunav trajectory csv lacks {missing}; found {header.names}")
+    table = _table(source, data, header, [index[n] for n in _IMUNAV_COLS])
+    v = table.values
+    _check_time(source, v[:, 0], table)
+    return GroundTruth(
+        v[:, 0],
+        v[:, 1:4],
+        euler_to_quat_wxyz(v[:, 7:10]),
+        vel_w_mps=v[:, 4:7],
+        meta={"source": str(source), "format": "imunav-csv", "warnings": _emit(table)},
     )

@@ -15,7 +15,9 @@ import io
 from pathlib import Path
 from typing import Any, Final
 
+import numba
 import numpy as np
+from numpy.typing import NDArray
 
 from imunav.errors import ReaderError
 from imunav.readers.common import build_imu_log, row_namer, warn
@@ -25,6 +27,22 @@ TOPIC: Final = "sensor_combined"
 FRD_TO_FLU: Final = np.array([1.0, -1.0, -1.0])
 _GYRO: Final = tuple(f"gyro_rad[{i}]" for i in range(3))
 _ACCEL: Final = tuple(f"accelerometer_m_s2[{i}]" for i in range(3))
+
+
+@numba.njit(cache=True)
+def _walk_messages(buf: NDArray[np.uint8]) -> int:
+    """Offset where the chain of ULog messages (u16 size, u8 type, payload) ends; > size if cut."""
+    pos = 16  # file header: magic, version, timestamp
+    n = buf.size
+    while pos + 3 <= n:
+        pos += 3 + (int(buf[pos]) | (int(buf[pos + 1]) << 8))
+    return pos
+
+
+def ends_mid_message(path: Path) -> bool:
+    """True when the file stops inside a message: an interrupted write (pyulog drops it quietly)."""
+    buf = np.fromfile(path, dtype=np.uint8)
+    return bool(buf.size > 16 and _walk_messages(buf) != buf.size)
 
 
 def read_ulog(path: str | Path, *, multi_id: int | None = None) -> ImuLog:
@@ -54,8 +72,8 @@ def read_ulog(path: str | Path, *, multi_id: int | None = None) -> ImuLog:
     source = Path(path)
     chatter = io.StringIO()  # pyulog prints its warnings; keep them for meta instead
     try:
-        with contextlib.redirect_stdout(chatter):
-            ulog = ULog(str(source), [TOPIC])
+        with source.open("rb") as fh, contextlib.redirect_stdout(chatter):  # closed even when pyulog fails
+            ulog = ULog(fh, [TOPIC])
     except Exception as err:  # pyulog raises ULogException, TypeError, struct.error, ... on bad files
         raise ReaderError(f"{source}: not a readable ULog ({_short(err)})") from err
     instances = {d.multi_id: d for d in ulog.data_list if d.name == TOPIC}
@@ -74,6 +92,8 @@ def read_ulog(path: str | Path, *, multi_id: int | None = None) -> ImuLog:
     if missing := [f for f in ("timestamp", *_GYRO, *_ACCEL) if f not in data]:
         raise ReaderError(f"{source}: {TOPIC} lacks the fields {', '.join(missing)}")
     notes: list[str] = []
+    if ends_mid_message(source):
+        warn(f"{source}: the log ends inside a message (truncated); the partial message was dropped", notes)
     if ulog.file_corruption:
         warn(f"{source}: pyulog found a corrupt or truncated part and skipped it; the rest was read", notes)
     stamp_us = np.asarray(data["timestamp"], dtype=np.int64)
