@@ -1,0 +1,119 @@
+"""Writers: TUM and csv trajectories, JSON summaries, EuRoC IMU and TUM truth, read back by the readers."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from imunav.frames import euler_to_quat_wxyz, quat_wxyz_to_euler
+from imunav.readers import read, read_truth
+from imunav.records import Calibration, GroundTruth, ImuLog, Trajectory
+from imunav.writers import CSV_HEADER, write, write_euroc_imu, write_summary, write_tum_truth
+
+
+def _traj(n: int = 100, seed: int = 2) -> Trajectory:
+    rng = np.random.default_rng(seed)
+    euler = np.column_stack([rng.uniform(-1, 1, n), rng.uniform(-1.2, 1.2, n), rng.uniform(-3, 3, n)])
+    return Trajectory(
+        1000.0 + np.arange(n) / 200.0,
+        rng.normal(0, 5, (n, 3)),
+        rng.normal(0, 1, (n, 3)),
+        euler,
+        rng.random(n) < 0.3,
+    )
+
+
+@pytest.mark.parametrize("suffix", [".tum", ".txt"])
+def test_tum_trajectory_roundtrip(tmp_path: Path, suffix: str) -> None:
+    traj = _traj()
+    path = write(traj, tmp_path / f"traj{suffix}")
+    lines = path.read_text().splitlines()
+    assert len(lines) == len(traj)
+    fields = lines[0].split(" ")
+    assert len(fields) == 8  # evo's TUM: t x y z qx qy qz qw, space separated, no header
+    q = euler_to_quat_wxyz(traj.euler_rad[0])
+    assert [float(f) for f in fields[4:]] == [q[1], q[2], q[3], q[0]]
+    back = read_truth(path)
+    np.testing.assert_array_equal(back.t_s, traj.t_s)
+    np.testing.assert_array_equal(back.pos_w_m, traj.pos_w_m)
+    # the same rotation (q and -q alike): compare Euler angles; 1e-12 rad covers the quaternion round trip
+    np.testing.assert_allclose(quat_wxyz_to_euler(back.quat_wxyz), traj.euler_rad, rtol=0, atol=1e-12)
+
+
+def test_csv_trajectory(tmp_path: Path) -> None:
+    traj = _traj()
+    path = write(traj, tmp_path / "traj.csv")
+    lines = path.read_text().splitlines()
+    assert lines[0] == CSV_HEADER
+    table = np.loadtxt(path, delimiter=",", skiprows=1)
+    np.testing.assert_array_equal(table[:, 0], traj.t_s)
+    np.testing.assert_array_equal(table[:, 1:4], traj.pos_w_m)
+    np.testing.assert_array_equal(table[:, 4:7], traj.vel_w_mps)
+    np.testing.assert_array_equal(table[:, 7:10], traj.euler_rad)
+    np.testing.assert_array_equal(table[:, 10], traj.stationary.astype(float))
+    assert {line.rsplit(",", 1)[1] for line in lines[1:]} == {"0", "1"}
+
+
+def test_unknown_suffix(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match=r"use a \.tum, \.txt \(TUM\) or \.csv suffix, got '\.json'"):
+        write(_traj(), tmp_path / "traj.json")
+
+
+def test_summary_json_converts_numpy(tmp_path: Path) -> None:
+    cal = Calibration(
+        0.0,
+        3.0,
+        600,
+        np.zeros(3),
+        np.ones(3) * 1e-6,
+        np.array([0, 0, 9.8]),
+        np.ones(3) * 1e-4,
+        9.8,
+        np.zeros(3),
+    )
+    summary = {
+        "rmse_m": np.float64(0.25),
+        "n": np.int64(7),
+        "ok": np.bool_(True),
+        "vec": np.array([1.0, 2.0]),
+        "nan": float("nan"),
+        "inf": np.float32(np.inf),
+        "path": Path("/x/y"),
+        "nested": {1: (np.float32(0.5), [np.int32(3)])},
+        "calibration": cal,
+    }
+    path = write_summary(summary, tmp_path / "s.json")
+    back = json.loads(path.read_text())  # strict JSON: NaN/inf are null
+    assert back["rmse_m"] == 0.25
+    assert back["n"] == 7
+    assert back["ok"] is True
+    assert back["vec"] == [1.0, 2.0]
+    assert back["nan"] is None
+    assert back["inf"] is None
+    assert back["path"] == "/x/y"
+    assert back["nested"] == {"1": [0.5, [3]]}
+    assert back["calibration"]["gravity_mps2"] == 9.8
+
+
+def test_euroc_imu_writer_reads_back(tmp_path: Path) -> None:
+    rng = np.random.default_rng(9)
+    n = 500
+    log = ImuLog(
+        np.arange(n) * 0.005, rng.normal(size=(n, 3)), rng.normal(size=(n, 3)) + np.array([0, 0, 9.81])
+    )
+    path = write_euroc_imu(log, tmp_path / "data.csv")
+    stamps = [int(line.split(",")[0]) for line in path.read_text().splitlines()[1:]]
+    assert stamps[:3] == [0, 5_000_000, 10_000_000]  # integer ns
+    back = read(path)
+    np.testing.assert_array_equal(back.gyro_b_radps, log.gyro_b_radps)
+    np.testing.assert_array_equal(back.accel_b_mps2, log.accel_b_mps2)
+    np.testing.assert_allclose(back.t_s, log.t_s, rtol=0, atol=1e-9)
+
+
+def test_tum_truth_needs_attitude(tmp_path: Path) -> None:
+    truth = GroundTruth(np.arange(3.0), np.zeros((3, 3)))
+    with pytest.raises(ValueError, match=r"has no quat_wxyz"):
+        write_tum_truth(truth, tmp_path / "gt.tum")
