@@ -7,7 +7,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= out
 
-.PHONY: setup demo test lint typecheck pytest bench eval-real reproduce lock clean
+.PHONY: setup demo test lint typecheck pytest bench eval-real accuracy reproduce lock clean
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -36,6 +36,9 @@ bench: setup
 
 eval-real: setup
 	$(BIN)/imunav evaluate --suite ../shared/data -o $(OUT)/eval-real
+
+accuracy: setup
+	$(BIN)/python -m imunav.report.acceptance 100
 
 reproduce: setup
 	$(BIN)/imunav reproduce -o $(OUT)/reproduce

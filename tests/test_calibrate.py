@@ -23,7 +23,8 @@ def test_constant_bias_and_noise_recovered() -> None:
     np.testing.assert_allclose(cal.gyro_var_b, 0.002**2, rtol=rel)
     np.testing.assert_allclose(cal.accel_var_b, 0.02**2, rtol=rel)
     # gravity absorbs the z bias; levelling absorbs the horizontal bias as a tilt
-    assert cal.gravity_mps2 == pytest.approx(np.linalg.norm([0.04, -0.03, G + 0.02]), abs=4 * 0.02 / np.sqrt(n))
+    g_expect = np.linalg.norm([0.04, -0.03, G + 0.02])
+    assert cal.gravity_mps2 == pytest.approx(g_expect, abs=4 * 0.02 / np.sqrt(n))
     f0 = euler_to_matrix(cal.euler0_rad) @ cal.accel_mean_b_mps2
     np.testing.assert_allclose(f0, [0, 0, cal.gravity_mps2], atol=1e-9)
     assert cal.euler0_rad[2] == 0.0

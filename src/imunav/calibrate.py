@@ -16,7 +16,7 @@ bias along gravity is absorbed (an IMU alone cannot separate the two).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -39,7 +39,8 @@ class StaticSettings:
     max_gyro_std_radps : float
         Absolute quietness limit of the first ``min_duration_s`` (per axis std).
     max_accel_std_mps2 : float
-        Same for the accelerometer (rotor vibration on the ground is ~0.3 m/s^2).
+        Same for the accelerometer (a quadrotor on the ground with rotors running: ~0.3-0.7 m/s^2;
+        EuRoC V1_01 gyro std at rest is ~0.06 rad/s).
     gravity_range_mps2 : (float, float)
         Plausible |mean specific force| at rest; outside it the units are probably wrong.
     detector : StationarySettings
@@ -48,10 +49,12 @@ class StaticSettings:
 
     min_duration_s: float = 0.5
     max_duration_s: float = 10.0
-    max_gyro_std_radps: float = 0.05
-    max_accel_std_mps2: float = 0.6
+    max_gyro_std_radps: float = 0.1
+    max_accel_std_mps2: float = 1.0
     gravity_range_mps2: tuple[float, float] = (8.8, 10.8)
-    detector: StationarySettings = StationarySettings(detector="std+mean", min_stationary_s=0.0)
+    detector: StationarySettings = field(
+        default_factory=lambda: StationarySettings(detector="std+mean", min_stationary_s=0.0)
+    )
 
     def __post_init__(self) -> None:
         if not 0 < self.min_duration_s <= self.max_duration_s:
@@ -123,7 +126,9 @@ def find_static_period(log: ImuLog, settings: StaticSettings = StaticSettings())
     ref = _stats(log, 0, n_min)
     n_max = int(np.searchsorted(t, t[0] + settings.max_duration_s))
     head = log.slice(0, n_max)
-    still = detect_stationary(head.t_s, head.gyro_b_radps, head.accel_b_mps2, ref, settings.detector, centered=False)
+    still = detect_stationary(
+        head.t_s, head.gyro_b_radps, head.accel_b_mps2, ref, settings.detector, centered=False
+    )
     moving = np.flatnonzero(~still[n_min:])
     if moving.size == 0:
         return 0, n_max
@@ -164,3 +169,99 @@ def calibrate(
         )
     _check_quiet(log, lo, hi, settings, f"the given static period {start_s}:{stop_s} s")
     return _stats(log, lo, hi)
+
+
+@dataclass(frozen=True)
+class PoseBiasEstimate:
+    """Accelerometer bias estimated from several stationary poses (beyond the paper, offline).
+
+    Attributes
+    ----------
+    accel_bias_b_mps2 : (3,)
+        Estimated bias, body frame, m/s^2 (zero along directions the poses do not observe).
+    n_poses : int
+        Stationary periods used.
+    spread_deg : float
+        Largest rotation between the first pose and another, deg (0: nothing observable).
+    residual_mps2 : float
+        RMS of the fit residual, m/s^2.
+    """
+
+    accel_bias_b_mps2: np.ndarray
+    n_poses: int
+    spread_deg: float
+    residual_mps2: float
+
+
+def estimate_accel_bias_from_poses(
+    t_s: np.ndarray,
+    rate_b_radps: np.ndarray,
+    accel_b_mps2: np.ndarray,
+    runs: list[tuple[int, int]],
+    *,
+    noise_std_mps2: float,
+    prior_std_mps2: float = 0.2,
+    min_spread_deg: float = 10.0,
+) -> PoseBiasEstimate:
+    """Estimate the accelerometer bias from the mean specific force of several stationary poses.
+
+    At rest in pose j the accelerometer reads ``f_j = Q_j^T u + b``, with ``u`` gravity in the
+    first pose's body frame, ``Q_j`` the body rotation from the first pose to pose j (integrated
+    from the calibrated gyro) and ``b`` the bias. One pose cannot separate ``b`` from a tilt
+    (levelling absorbs it); poses rotated against each other can, for the components
+    perpendicular to the rotation axes. A weak zero-mean prior (``prior_std_mps2``) keeps the
+    unobserved directions at zero. Fewer than two poses, or poses within ``min_spread_deg`` of
+    each other, give a zero estimate.
+
+    Parameters
+    ----------
+    t_s : (n,) s
+    rate_b_radps : (n, 3) calibrated body rates (bias removed), rad/s
+    accel_b_mps2 : (n, 3) specific force, m/s^2
+    runs : stationary index ranges [a, b)
+    noise_std_mps2 : per-sample accelerometer noise std at rest (weights the poses)
+    """
+    from imunav.frames import cumulative_rotation
+
+    zero = PoseBiasEstimate(np.zeros(3), len(runs), 0.0, 0.0)
+    if len(runs) < 2:
+        return zero
+    from scipy.spatial.transform import Rotation
+
+    dt = np.concatenate(([0.0], np.diff(t_s)))
+    rot = cumulative_rotation(Rotation.identity(), rate_b_radps * dt[:, None])
+    q_first = rot[(runs[0][0] + runs[0][1]) // 2]
+    rows, rhs, weights = [], [], []
+    spread = 0.0
+    for a, b in runs:
+        q_j = q_first.inv() * rot[(a + b) // 2]  # first pose -> pose j, body frame
+        spread = max(spread, float(np.degrees(q_j.magnitude())))
+        rows.append(np.hstack((q_j.as_matrix().T, np.eye(3))))
+        rhs.append(accel_b_mps2[a:b].mean(axis=0))
+        weights.append(np.sqrt(b - a) / noise_std_mps2)
+    if spread < min_spread_deg:
+        return PoseBiasEstimate(np.zeros(3), len(runs), spread, 0.0)
+    A = np.vstack(
+        [w * r for w, r in zip(weights, rows, strict=True)]
+        + [np.hstack((np.zeros((3, 3)), np.eye(3))) / prior_std_mps2]
+    )
+    y = np.concatenate([w * f for w, f in zip(weights, rhs, strict=True)] + [np.zeros(3)])
+    x, *_ = np.linalg.lstsq(A, y, rcond=None)
+    fit = np.vstack(rows) @ x - np.concatenate(rhs)
+    return PoseBiasEstimate(x[3:], len(runs), spread, float(np.sqrt(np.mean(fit**2))))
+
+
+def with_accel_bias(calib: Calibration, accel_bias_b_mps2: np.ndarray) -> Calibration:
+    """The calibration of the same static period once ``accel_bias_b_mps2`` is removed from the readings."""
+    mean = calib.accel_mean_b_mps2 - accel_bias_b_mps2
+    return Calibration(
+        start_s=calib.start_s,
+        stop_s=calib.stop_s,
+        n_samples=calib.n_samples,
+        gyro_bias_b_radps=calib.gyro_bias_b_radps,
+        gyro_var_b=calib.gyro_var_b,
+        accel_mean_b_mps2=mean,
+        accel_var_b=calib.accel_var_b,
+        gravity_mps2=float(np.linalg.norm(mean)),
+        euler0_rad=level_from_specific_force(mean),
+    )

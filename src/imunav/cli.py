@@ -87,12 +87,83 @@ def _cmd_simulate(args: argparse.Namespace, out: TextIO) -> int:
     log, truth = sim.simulate(args.scenario, rate_hz=args.rate, errors=errors, seed=args.seed)
     paths = sim.write_simulation(log, truth, args.output)
     print(
-        f"simulated  {args.scenario}: {len(log)} samples at {args.rate:g} Hz, {log.duration_s:.2f} s, seed {args.seed}"
+        f"simulated  {args.scenario}: {len(log)} samples at {args.rate:g} Hz, {log.duration_s:.2f} s,"
+        f" seed {args.seed}"
         f" ({'clean' if args.clean else 'MEMS errors'})",
         file=out,
     )
     for p in paths:
         print(f"wrote      {p}", file=out)
+    return 0
+
+
+def _trajectory_file(path: str) -> Any:
+    """A trajectory file written by imunav (TUM or csv) as a Trajectory (velocity by differences)."""
+    import numpy as np
+
+    from imunav.frames import quat_wxyz_to_euler
+    from imunav.readers import read_truth
+    from imunav.records import Trajectory
+
+    gt = read_truth(path)
+    vel = gt.vel_w_mps if gt.vel_w_mps is not None else np.gradient(gt.pos_w_m, gt.t_s, axis=0)
+    if gt.quat_wxyz is None:
+        raise SettingsError(f"{path}: a trajectory to evaluate needs an attitude (TUM or imunav csv)")
+    still = gt.meta.get("stationary")
+    mask = np.asarray(still, bool) if still is not None else np.zeros(len(gt), bool)
+    return Trajectory(gt.t_s, gt.pos_w_m, vel, quat_wxyz_to_euler(gt.quat_wxyz), mask, method=Path(path).name)
+
+
+def _cmd_evaluate(args: argparse.Namespace, out: TextIO) -> int:
+    from imunav.evaluate import evaluate, plot_errors
+
+    if args.suite:
+        from imunav.suite import run_suite
+
+        out_dir = Path(args.output or "out/eval-real")
+        result = run_suite(Path(args.suite), out_dir)
+        print(result.to_markdown() if hasattr(result, "to_markdown") else result, file=out)
+        print(f"wrote      {out_dir}", file=out)
+        return 0
+    if not args.input or not args.truth:
+        raise SettingsError("give TRAJ (or an IMU log) and --truth GT, or --suite DATA_DIR")
+    from imunav.readers import read_truth
+
+    truth = read_truth(args.truth)
+    suffix = Path(args.input).suffix.lower()
+    if suffix in (".tum", ".txt") or (suffix == ".csv" and _is_trajectory_csv(args.input)):
+        trajs = [_trajectory_file(args.input)]
+    else:
+        from imunav.methods import METHODS
+        from imunav.pipeline import navigate
+
+        log = _read(args)
+        names = list(METHODS) if args.method == "all" else [args.method]
+        trajs = [navigate(log, name, static=args.static) for name in names]
+    for traj in trajs:
+        report = evaluate(traj, truth, alignment=args.alignment)
+        print(report.to_markdown(), file=out)
+        if args.output:
+            Path(args.output).mkdir(parents=True, exist_ok=True)
+            png = plot_errors(report, Path(args.output) / f"errors_{traj.method}.png")
+            print(f"wrote      {png}", file=out)
+    return 0
+
+
+def _is_trajectory_csv(path: str) -> bool:
+    try:
+        with open(path, encoding="utf-8", errors="replace") as f:
+            head = f.readline()
+    except OSError:
+        return False
+    return head.lstrip("#").startswith("t_s,x_m")
+
+
+def _cmd_reproduce(args: argparse.Namespace, out: TextIO) -> int:
+    from imunav.report.reproduce import reproduce
+
+    result = reproduce(Path(args.output), seeds=args.seeds, progress=not args.quiet)
+    print(f"wrote      {result.report_md} and {result.report_html}", file=out)
     return 0
 
 
@@ -137,13 +208,16 @@ def build_parser() -> argparse.ArgumentParser:
     _add_input_options(p)
     p.set_defaults(func=_cmd_run)
 
-    p = sub.add_parser("methods", help="list the navigation methods", description="List the navigation methods.")
+    p = sub.add_parser(
+        "methods", help="list the navigation methods", description="List the navigation methods."
+    )
     p.set_defaults(func=_cmd_methods)
 
     p = sub.add_parser(
         "simulate",
         help="simulate an IMU log with ground truth",
-        description="Simulate a scenario with MEMS sensor errors; write imu0.csv (EuRoC), truth.tum, truth.csv.",
+        description="Simulate a scenario with MEMS sensor errors; write imu0.csv (EuRoC), truth.tum, "
+        "truth.csv.",
     )
     p.add_argument("scenario", help="scenario name (see the list below)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
@@ -159,11 +233,54 @@ def build_parser() -> argparse.ArgumentParser:
         pass
 
     p = sub.add_parser(
+        "evaluate",
+        help="compare a trajectory (or an IMU log, navigated) with ground truth",
+        description="Evaluate TRAJ (imunav TUM/csv output, or an IMU log that is navigated first) against "
+        "--truth GT (TUM, EuRoC state csv, ANSFL GT csv, imunav csv): end-point error, the paper's accuracy, "
+        "RMSE/ATE, attitude RMSE, drift over fixed horizons. With --suite DIR: every real set in DIR.",
+    )
+    p.add_argument("input", nargs="?", help="trajectory file or IMU log")
+    p.add_argument("--truth", help="ground-truth file")
+    p.add_argument(
+        "--suite", metavar="DATA_DIR", help="run the real-data suite over DATA_DIR (../shared/data)"
+    )
+    p.add_argument(
+        "--alignment",
+        default="origin-yaw",
+        choices=("origin-yaw", "se3", "none"),
+        help="how truth is aligned to ours (default origin-yaw: initial position and yaw)",
+    )
+    p.add_argument(
+        "--method", default=DEFAULT_METHOD, choices=(*METHODS, "all"), help="for an IMU log: method(s) to run"
+    )
+    p.add_argument(
+        "--static", type=_parse_static, metavar="START:END", help="for an IMU log: static period, s"
+    )
+    p.add_argument("-o", "--output", metavar="DIR", help="write error plots (or the suite's table) into DIR")
+    _add_input_options(p)
+    p.set_defaults(func=_cmd_evaluate)
+
+    p = sub.add_parser(
+        "reproduce",
+        help="reproduce the paper's experiments and Table 1 on simulated data",
+        description="Run the paper's static, 46 deg roll and (2, 1) m translation tests and its Table 1 "
+        "grid on "
+        "simulated data with the paper's sensor levels; write report.md, report.html and Figures 3-6.",
+    )
+    p.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--seeds", type=int, default=50, help="Monte-Carlo seeds for Table 1 (default 50)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_reproduce)
+
+    p = sub.add_parser(
         "demo",
         help="run the main job on the embedded sample data",
-        description="Run every method on the embedded sample logs; write trajectories, figures and summaries.",
+        description="Run every method on the embedded sample logs; write trajectories, figures and "
+        "summaries.",
     )
-    p.add_argument("-o", "--output", default="out/demo", metavar="DIR", help="output folder (default out/demo)")
+    p.add_argument(
+        "-o", "--output", default="out/demo", metavar="DIR", help="output folder (default out/demo)"
+    )
     p.set_defaults(func=_cmd_demo)
     return parser
 

@@ -1,9 +1,9 @@
 """navigate(): the stage order of the paper's pipeline, in one place.
 
-    calibrate (§2.2-2.3)  ->  stationary detection (Alg. 1)  ->  gyro bias (mu_0, or its trend)
-    ->  [low-pass]  ->  gyro filters (eq. 4-7) / strapdown  ->  body-to-world + gravity (eq. 1-3)
-    ->  [Alg. 2 literal]  ->  accelerometer filters (eq. 8-11) / integration
-    ->  ZVC on velocity  ->  linear detrending (§2.3, offline)
+calibrate (§2.2-2.3)  ->  stationary detection (Alg. 1)  ->  gyro bias (mu_0, or its trend)
+->  [low-pass]  ->  gyro filters (eq. 4-7) / strapdown  ->  body-to-world + gravity (eq. 1-3)
+->  [Alg. 2 literal]  ->  accelerometer filters (eq. 8-11) / integration
+->  ZVC on velocity  ->  linear detrending (§2.3, offline)
 """
 
 from __future__ import annotations
@@ -18,7 +18,12 @@ from imunav.frames import level_from_specific_force
 from imunav.kalman import AccelKfSettings, GyroKfSettings, accel_filter, gyro_filter
 from imunav.methods import DEFAULT_METHOD, get_method
 from imunav.records import Calibration, FloatArray, ImuLog, Trajectory
-from imunav.stationary import StationarySettings, detect_stationary, rolling_mean_var, window_samples
+from imunav.stationary import (
+    StationarySettings,
+    detect_stationary,
+    rolling_mean_var,
+    window_samples,
+)
 from imunav.strapdown import (
     LpfSettings,
     integrate_acceleration,
@@ -129,12 +134,14 @@ def navigate_staged(
     still[cal_lo:cal_hi] = True
 
     # gyro bias: mu_0, or (offline, detrend) its linear trend between stationary periods
-    if m.zvc and m.detrend and s.zvc.detrend and not causal:
-        min_n = max(2, round(s.zvc.min_period_s * log.rate_hz))
+    offline_zvc = m.zvc and m.detrend and s.zvc.detrend and not causal
+    min_n = max(2, round(s.zvc.min_period_s * log.rate_hz))
+    if offline_zvc:
         bias_b = gyro_bias_trend(t, gyro, still, calib.gyro_bias_b_radps, min_n)
     else:
         bias_b = np.broadcast_to(calib.gyro_bias_b_radps, gyro.shape)
     rate_b = gyro - bias_b
+
     if m.lowpass:
         rate_b = lowpass(t, rate_b, s.lpf)
         accel = lowpass(t, accel, s.lpf)
@@ -149,9 +156,7 @@ def navigate_staged(
     if m.kalman:
         w = window_samples(t, s.stationary.window_s)
         tilt = level_from_specific_force(_window_mean(accel, w, centered=not causal))[:, :2]
-        euler, gyro_bias_state, _st = gyro_filter(
-            t, rate_b, tilt, still, calib, s.gyro_kf, use_updates=m.zvc
-        )
+        euler, gyro_bias_state, _st = gyro_filter(t, rate_b, tilt, still, calib, s.gyro_kf, use_updates=m.zvc)
     else:
         euler = integrate_attitude(t, rate_b, calib.euler0_rad)
 

@@ -67,7 +67,9 @@ def as_mask(name: str, value: ArrayLike, n: int) -> BoolArray:
 def _check_finite(name: str, arr: FloatArray) -> None:
     if arr.size and not np.all(np.isfinite(arr)):
         bad = np.argwhere(~np.isfinite(arr))[0]
-        raise RecordError(f"{name} has a non-finite value ({float(arr[tuple(bad)])}) at index {tuple(int(i) for i in bad)}")
+        raise RecordError(
+            f"{name} has a non-finite value ({float(arr[tuple(bad)])}) at index {tuple(int(i) for i in bad)}"
+        )
 
 
 def _frozen_meta(meta: Mapping[str, Any] | None) -> Mapping[str, Any]:
@@ -100,8 +102,12 @@ class ImuLog:
         if t_s.size < 2:
             raise RecordError(f"an IMU log needs at least 2 samples, got {t_s.size}")
         object.__setattr__(self, "t_s", t_s)
-        object.__setattr__(self, "gyro_b_radps", as_vector_series("gyro_b_radps", self.gyro_b_radps, t_s.size))
-        object.__setattr__(self, "accel_b_mps2", as_vector_series("accel_b_mps2", self.accel_b_mps2, t_s.size))
+        object.__setattr__(
+            self, "gyro_b_radps", as_vector_series("gyro_b_radps", self.gyro_b_radps, t_s.size)
+        )
+        object.__setattr__(
+            self, "accel_b_mps2", as_vector_series("accel_b_mps2", self.accel_b_mps2, t_s.size)
+        )
         object.__setattr__(self, "meta", _frozen_meta(self.meta))
 
     def __len__(self) -> int:

@@ -233,7 +233,9 @@ def detect_stationary(
     if settings.detector == "std+mean":
         still &= np.all(np.abs(mean[:, 0:3]) < th.gyro_mean_radps, axis=1)
         still &= np.abs(mean[:, 6]) < th.accel_norm_mps2
-    still[: w - 1] = still[w - 1] if t_s.size >= w else False  # first windows are short: use the first full one
+    still[: w - 1] = (
+        still[w - 1] if t_s.size >= w else False
+    )  # first windows are short: use the first full one
     if centered:
         shift = w // 2
         still = np.concatenate((still[shift:], np.repeat(still[-1:], shift)))

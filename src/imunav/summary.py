@@ -54,7 +54,8 @@ def format_summary(summary: dict[str, Any]) -> str:
     if cal:
         lines += [
             f"static     {cal['start_s']:.3f}..{cal['stop_s']:.3f} s ({cal['n_samples']} samples),"
-            f" gravity {cal['gravity_mps2']:.4f} m/s^2, level roll/pitch {vec(cal['euler0_deg'][:2], '{:+.2f}')} deg",
+            f" gravity {cal['gravity_mps2']:.4f} m/s^2,"
+            f" level roll/pitch {vec(cal['euler0_deg'][:2], '{:+.2f}')} deg",
             f"gyro bias  {vec(cal['gyro_bias_b_radps'], '{:+.5f}')} rad/s,"
             f" noise std {vec(cal['gyro_std_b_radps'], '{:.5f}')} rad/s",
             f"accel std  {vec(cal['accel_std_b_mps2'], '{:.4f}')} m/s^2",

@@ -44,7 +44,10 @@ class ZvcSettings:
     detrend : bool
         Offline linear detrending of velocity per moving segment, and the gyro bias trend.
     min_period_s : float
-        Shortest stationary period that anchors the gyro bias trend.
+        Shortest stationary period that anchors the gyro bias trend or a pose.
+    pose_accel_bias : bool
+        Offline, beyond the paper: estimate the accelerometer bias from stationary periods in
+        different attitudes (:func:`imunav.calibrate.estimate_accel_bias_from_poses`).
     """
 
     mode: Literal["zupt", "literal"] = "zupt"
@@ -53,6 +56,7 @@ class ZvcSettings:
     velocity_threshold_mps: float = 0.01
     detrend: bool = True
     min_period_s: float = 0.5
+    pose_accel_bias: bool = True
 
     def __post_init__(self) -> None:
         if self.mode not in ("zupt", "literal"):

@@ -98,7 +98,10 @@ def accel_kf_reference(
             if not was_still:
                 held = np.array([x[i][0] for i in range(3)])
             for i in range(3):
-                for H, z, r in ((np.array([1.0, 0, 0]), held[i], r_pos[i]), (np.array([0, 1.0, 0]), 0.0, r_zupt)):
+                for H, z, r in (
+                    (np.array([1.0, 0, 0]), held[i], r_pos[i]),
+                    (np.array([0, 1.0, 0]), 0.0, r_zupt),
+                ):
                     S = H @ P[i] @ H + r
                     K = P[i] @ H / S
                     x[i] = x[i] + K * (z - H @ x[i])

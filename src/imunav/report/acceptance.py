@@ -124,3 +124,69 @@ def summarise(name: str, scores: FloatArray) -> dict[str, Any]:
         "target_median": check.target,
         "met": bool(np.median(scores) <= check.target),
     }
+
+
+VARIANTS: dict[str, tuple[str, NavSettings | None]] = {
+    "kf-zvc (default)": ("kf-zvc", None),
+    "kf-zvc, Alg. 2 literal": ("kf-zvc", None),
+    "kf-zvc, tilt held (no gravity update)": ("kf-zvc", None),
+    "kf-zvc, Alg. 1 std only": ("kf-zvc", None),
+    "kf": ("kf", None),
+    "lpf": ("lpf", None),
+    "raw": ("raw", None),
+}
+
+
+def _variant_settings() -> dict[str, tuple[str, NavSettings | None]]:
+    from dataclasses import replace
+
+    from imunav.kalman import GyroKfSettings
+    from imunav.stationary import StationarySettings
+    from imunav.zvc import ZvcSettings
+
+    base = NavSettings()
+    return {
+        **VARIANTS,
+        "kf-zvc, Alg. 2 literal": ("kf-zvc", replace(base, zvc=ZvcSettings(mode="literal"))),
+        "kf-zvc, tilt held (no gravity update)": (
+            "kf-zvc",
+            replace(base, gyro_kf=GyroKfSettings(tilt_source="hold")),
+        ),
+        "kf-zvc, Alg. 1 std only": ("kf-zvc", replace(base, stationary=StationarySettings(detector="std"))),
+    }
+
+
+def accuracy_table(seeds: int, variants: Iterable[str] | None = None) -> str:
+    """Markdown table: median (p90) of every check for each variant, over ``seeds`` seeds."""
+    table = _variant_settings()
+    names = list(variants) if variants is not None else list(table)
+    header = "| variant | " + " | ".join(
+        f"{c.name} [{c.unit}] (target {c.target:g})" for c in CHECKS.values()
+    )
+    lines = [header + " |", "|" + "---|" * (len(CHECKS) + 1)]
+    for name in names:
+        method, settings = table[name]
+        cells = []
+        for check in CHECKS:
+            scores = run_check(check, range(seeds), method, settings)
+            cells.append(f"{np.median(scores):.3g} ({np.percentile(scores, 90):.3g})")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m imunav.report.acceptance [SEEDS]``: print the accuracy table."""
+    import sys
+    import time
+
+    args = sys.argv[1:] if argv is None else argv
+    seeds = int(args[0]) if args else 100
+    t0 = time.perf_counter()
+    print(f"Monte-Carlo accuracy, {seeds} seeds per check, median (90th percentile)\n")
+    print(accuracy_table(seeds))
+    print(f"\n({time.perf_counter() - t0:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -51,7 +51,9 @@ def compensated_signals(log: ImuLog, traj: Trajectory) -> tuple[FloatArray, Floa
     return rate, acc_w
 
 
-def plot_run(log: ImuLog, traj: Trajectory, out_dir: str | Path, *, truth_xy: FloatArray | None = None) -> list[Path]:
+def plot_run(
+    log: ImuLog, traj: Trajectory, out_dir: str | Path, *, truth_xy: FloatArray | None = None
+) -> list[Path]:
     """Write the run's PNG figures into ``out_dir``; return their paths."""
     plt = _pyplot()
     out = Path(out_dir)

@@ -1,0 +1,91 @@
+"""The main job on embedded data (``make demo``, ``imunav demo``).
+
+1. The embedded simulated quadrotor flight (three legs with stops, MEMS errors, seed fixed; made
+   by ``imunav simulate``, see ``data/README.md``): every method, trajectories, figures, and an
+   evaluation against its ground truth, side by side.
+2. The embedded real excerpt (when shipped): kf-zvc run and summary.
+3. The paper's experiments reproduced on simulated data (few seeds, for speed).
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+from typing import TextIO
+
+from imunav.methods import METHODS
+
+SAMPLE = "sample_quad_legs"
+
+
+def sample_path(name: str = SAMPLE) -> Path:
+    """Folder of an embedded sample (``imu0.csv``, ``truth.tum``) inside the installed package."""
+    return Path(str(resources.files("imunav") / "data" / name))
+
+
+def _table(rows: list[list[str]], header: list[str]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def run_demo(out_dir: Path, out: TextIO, *, reproduce_seeds: int = 10) -> int:
+    """Run the demo into ``out_dir``; print what it did to ``out``; return the exit code."""
+    from imunav.evaluate import evaluate, plot_errors
+    from imunav.pipeline import navigate
+    from imunav.readers import read, read_truth
+    from imunav.report.plots import plot_run
+    from imunav.summary import format_summary, run_summary
+    from imunav.writers import write, write_summary
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    src = sample_path()
+    log = read(src / "imu0.csv")
+    truth = read_truth(src / "truth.tum")
+    print(f"== embedded sample: {src.name} (simulated, ground truth known)", file=out)
+    rows = []
+    for name in METHODS:
+        traj = navigate(log, name)
+        mdir = out_dir / SAMPLE / name
+        mdir.mkdir(parents=True, exist_ok=True)
+        write(traj, mdir / "trajectory.tum")
+        write(traj, mdir / "trajectory.csv")
+        summary = run_summary(log, traj)
+        write_summary(summary, mdir / "summary.json")
+        rep = evaluate(traj, truth)
+        plot_errors(rep, mdir / "errors.png")
+        if name == "kf-zvc":
+            print(format_summary(summary), file=out)
+            plot_run(log, traj, mdir / "figures", truth_xy=truth.pos_w_m[:, :2])
+        rows.append(
+            [
+                name,
+                f"{rep.end_point_error_m:.3f}",
+                f"{rep.end_point_error_pct:.2f}" if rep.end_point_error_pct is not None else "-",
+                f"{rep.ate_m:.3f}",
+                f"{rep.tilt_rmse_deg:.3f}" if rep.tilt_rmse_deg is not None else "-",
+                f"{rep.att_rmse_deg[2]:.3f}" if rep.att_rmse_deg is not None else "-",
+            ]
+        )
+    table = _table(
+        rows,
+        ["method", "end error [m]", "end error [% path]", "ATE [m]", "tilt RMSE [deg]", "yaw RMSE [deg]"],
+    )
+    (out_dir / "sample_evaluation.md").write_text(
+        f"# {SAMPLE}: methods against ground truth\n\nalignment: origin-yaw\n\n{table}\n", encoding="utf-8"
+    )
+    print("\n" + table + "\n", file=out)
+    print(
+        f"wrote      {out_dir / SAMPLE} (trajectories, summaries, figures)"
+        f" and {out_dir / 'sample_evaluation.md'}",
+        file=out,
+    )
+
+    try:
+        from imunav.report.reproduce import reproduce
+    except ImportError:  # pragma: no cover - shipped with the package
+        return 0
+    print(f"\n== the paper's experiments, reproduced on simulated data ({reproduce_seeds} seeds)", file=out)
+    result = reproduce(out_dir / "reproduce", seeds=reproduce_seeds, progress=False)
+    print(f"wrote      {result.report_md} and {result.report_html}", file=out)
+    return 0
