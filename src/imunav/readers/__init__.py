@@ -135,15 +135,15 @@ def read(
             f"{target}: multi_id={multi_id!r} applies to ULog files only, this is a {kind} file"
         )
     if kind == "csv":
-        from imunav.readers.csvlog import read_csv  # noqa: PLC0415 - load a reader when needed
+        from imunav.readers.csvlog import read_csv
 
         return read_csv(target, time_units=time_units, gyro_units=gyro_units, accel_units=accel_units)
     _check_fixed_units(target, kind, given)
     if kind == "rosbag":
-        from imunav.readers.rosbag import read_rosbag  # noqa: PLC0415 - imports rosbags
+        from imunav.readers.rosbag import read_rosbag
 
         return read_rosbag(target, topic=topic)
-    from imunav.readers.ulog import read_ulog  # noqa: PLC0415 - imports pyulog
+    from imunav.readers.ulog import read_ulog
 
     return read_ulog(target, multi_id=multi_id)
 

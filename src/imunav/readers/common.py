@@ -43,7 +43,7 @@ def check_finite(source: object, table: FloatArray, names: Sequence[str], name_r
 
 
 def drop_duplicates(
-    source: object, t: FloatArray, data: FloatArray, name_row: RowName, notes: list[str]
+    source: object, t: FloatArray, gyro: FloatArray, accel: FloatArray, *, name_row: RowName, notes: list[str]
 ) -> NDArray[np.bool_] | None:
     """Check time order; return a keep-mask when exact repeated rows were dropped (None if nothing dropped).
 
@@ -62,7 +62,8 @@ def drop_duplicates(
             "sort the file or cut it at that point"
         )
     same = np.flatnonzero(steps == 0) + 1
-    differ = same[np.any(data[same] != data[same - 1], axis=1)]
+    changed = np.any(gyro[same] != gyro[same - 1], axis=1) | np.any(accel[same] != accel[same - 1], axis=1)
+    differ = same[changed]
     if differ.size:
         k = int(differ[0])
         raise ReaderError(
@@ -132,9 +133,9 @@ def build_imu_log(
         raise ReaderError(f"{source}: no data rows")
     if t_s.size < 2:
         raise ReaderError(f"{source}: only one data row; an IMU log needs at least 2 samples")
-    table = np.column_stack([t_s, gyro_b_radps, accel_b_mps2])
-    check_finite(source, table, names, name_row)
-    keep = drop_duplicates(source, t_s, table[:, 1:], name_row, notes)
+    if not (np.isfinite(t_s).all() and np.isfinite(gyro_b_radps).all() and np.isfinite(accel_b_mps2).all()):
+        check_finite(source, np.column_stack([t_s, gyro_b_radps, accel_b_mps2]), names, name_row)
+    keep = drop_duplicates(source, t_s, gyro_b_radps, accel_b_mps2, name_row=name_row, notes=notes)
     if keep is not None:
         t_s, gyro_b_radps, accel_b_mps2 = t_s[keep], gyro_b_radps[keep], accel_b_mps2[keep]
     if check_units:

@@ -96,7 +96,7 @@ def read_header(data: bytes, source: object) -> Header:
     The header is the first non-blank line, skipping comment lines that start with ``#`` unless
     they start with a time column name (EuRoC's ``#timestamp [ns],...``).
     """
-    if not data.strip():
+    if is_blank(data):
         raise ReaderError(f"{source}: file is empty")
     pos = 0
     line_no = 1
@@ -123,6 +123,11 @@ def read_header(data: bytes, source: object) -> Header:
             f"{source}: line {line_no} is numbers, not a header; expected names like {EXAMPLE_NAMES}"
         )
     return Header(names, delim, end + 1, line_no + 1)
+
+
+def is_blank(data: bytes) -> bool:
+    """True for an empty or whitespace-only file (without copying a large one)."""
+    return not data[:4096].strip() and not data.strip()
 
 
 def _names_time(raw: bytes) -> bool:

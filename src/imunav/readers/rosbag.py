@@ -124,8 +124,8 @@ def read_rosbag(path: str | Path, *, topic: str | None = None, fast: bool = True
     ReaderError
         Unreadable/corrupt bag, no Imu topic, several Imu topics and no ``topic``, unknown topic.
     """
-    from rosbags.highlevel import AnyReader  # noqa: PLC0415 - heavy optional import
-    from rosbags.typesys import Stores, get_typestore  # noqa: PLC0415
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
 
     source = Path(path)
     try:

@@ -29,7 +29,7 @@ from scipy.spatial.transform import Rotation
 from imunav.errors import ReaderError, RecordError
 from imunav.frames import euler_to_quat_wxyz, euler_to_rotation
 from imunav.readers.common import warn
-from imunav.readers.csvlog import read_header, split_unit
+from imunav.readers.csvlog import is_blank, read_header, split_unit
 from imunav.readers.euroc import TRUTH_CANDIDATES, find_in_folder
 from imunav.readers.fastcsv import Table, parse_table
 from imunav.records import FloatArray, GroundTruth
@@ -75,7 +75,7 @@ def read_truth(path: str | Path) -> GroundTruth:
         data = source.read_bytes()
     except OSError as err:
         raise ReaderError(f"{source}: cannot read ({err.strerror or err})") from err
-    if not data.strip():
+    if is_blank(data):
         raise ReaderError(f"{source}: file is empty")
     first = _first_line(data)
     try:

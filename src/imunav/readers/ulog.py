@@ -67,7 +67,7 @@ def read_ulog(path: str | Path, *, multi_id: int | None = None) -> ImuLog:
     ReaderError
         Unreadable or corrupt log, no ``sensor_combined``, unknown ``multi_id``.
     """
-    from pyulog import ULog  # noqa: PLC0415 - heavy optional import
+    from pyulog import ULog
 
     source = Path(path)
     chatter = io.StringIO()  # pyulog prints its warnings; keep them for meta instead

@@ -96,7 +96,9 @@ def plausibility_warnings(
         The canonical units used for ``time``, ``gyro``, ``accel``.
     """
     out: list[str] = []
-    g_med = float(np.median(np.linalg.norm(accel_b_mps2, axis=1)))
+    step = max(1, t_s.size // 100_000)  # a flag needs no more than 1e5 samples
+    a = accel_b_mps2[::step]
+    g_med = float(np.median(np.sqrt(a[:, 0] ** 2 + a[:, 1] ** 2 + a[:, 2] ** 2)))
     if 0.5 * STANDARD_GRAVITY_MPS2 > g_med > 0.05 * STANDARD_GRAVITY_MPS2:
         out.append(
             f"median |accel| is {g_med:.3g} m/s^2 after reading it as {units['accel']}: "
@@ -113,7 +115,7 @@ def plausibility_warnings(
             f"max |gyro| is {w_max:.3g} rad/s after reading it as {units['gyro']} "
             "(beyond any MEMS gyro range): if the file is in deg/s, give --gyro-units deg/s"
         )
-    dt = float(np.median(np.diff(t_s)))
+    dt = float(np.median(np.diff(t_s[: 100_000 + 1])))
     if dt > 1.0 or dt < 1e-5:
         out.append(
             f"median time step is {dt:.3g} s after reading time as {units['time']} "
