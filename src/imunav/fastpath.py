@@ -70,8 +70,10 @@ P_W, P_MINLEN, P_CALHI = 42, 43, 44
 # filter states
 OFF_G = 48
 OFF_A = OFF_G + GYRO_STATE_SIZE
+# per-sample output (pos, vel, euler) of causal_one
+OFF_OUT = OFF_A + ACCEL_STATE_SIZE
 # detector: sample count, consecutive at-rest count, sums (7), sums of squares (7), ring (w x 7)
-OFF_D = OFF_A + ACCEL_STATE_SIZE
+OFF_D = OFF_OUT + 9
 D_K, D_RUN, D_S, D_S2 = OFF_D, OFF_D + 1, OFF_D + 2, OFF_D + 9
 OFF_RING = OFF_D + 16
 N_SIGNALS = 7
@@ -411,20 +413,25 @@ def causal_kernel(  # noqa: PLR0917
 
 @kernel
 def causal_one(
-    state: NDArray[np.float64],
-    t: float,
-    gyro: NDArray[np.float64],
-    accel: NDArray[np.float64],
-    out: NDArray[np.float64],
-) -> None:
-    """One sample of :func:`causal_kernel`: ``out`` = pos (3), vel (3), euler (3), stationary."""
+    state: NDArray[np.float64], t: float, gyro: NDArray[np.float64], accel: NDArray[np.float64]
+) -> int:
+    """One sample of :func:`causal_kernel` for per-sample streaming (one small call from Python).
+
+    Writes pos (3), vel (3), euler (3) to ``state[OFF_OUT:OFF_OUT + 9]`` and returns 1 when at
+    rest, 0 when moving; a non-finite input leaves ``state`` untouched and returns -1.
+    """
+    bad = not math.isfinite(t)
+    for i in range(3):
+        bad = bad or not (math.isfinite(gyro[i]) and math.isfinite(accel[i]))
+    if bad:
+        return -1
     still = _causal_sample(state, t, gyro[0], gyro[1], gyro[2], accel[0], accel[1], accel[2])
     zero = still and state[P_ZERO_VEL] > 0.0
     for i in range(3):
-        out[i] = state[OFF_A + A_POS + i]
-        out[3 + i] = 0.0 if zero else state[OFF_A + A_VEL + i]
-        out[6 + i] = state[OFF_G + G_ANGLE + i]
-    out[9] = 1.0 if still else 0.0
+        state[OFF_OUT + i] = state[OFF_A + A_POS + i]
+        state[OFF_OUT + 3 + i] = 0.0 if zero else state[OFF_A + A_VEL + i]
+        state[OFF_OUT + 6 + i] = state[OFF_G + G_ANGLE + i]
+    return 1 if still else 0
 
 
 # ---- offline: mask post-processing, pass B, pass C ---------------------------------------------

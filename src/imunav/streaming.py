@@ -1,0 +1,277 @@
+"""Streaming navigation: :class:`Navigator`, sample by sample or chunk by chunk, with the batch numbers.
+
+The navigator is causal. It first buffers samples until the static period at the start is known
+(the rule of :func:`imunav.calibrate.find_static_period`, applied to what has arrived), then runs
+the fused causal kernel of :mod:`imunav.fastpath` -- the kernel ``navigate(log, causal=True)``
+runs -- one sample or one chunk at a time, carrying its state (filters, detector sums and ring
+buffer) between calls. Memory is O(1): the detector window and, until calibration, the buffer
+(bounded by ``StaticSettings.max_duration_s``, or by a larger chunk handed to it at once).
+
+What is returned
+----------------
+Before calibration
+    ``calibrated=False``, NaN position, velocity and attitude, ``stationary=False``.
+    Calibration ends at the first check (every ``check_every`` samples, and at the end of every
+    :meth:`Navigator.update_many` chunk) at which the rule has decided: motion detected after the
+    minimum static period, or ``max_duration_s`` reached. :meth:`Navigator.backfill` then gives
+    the outputs of every sample that was returned uncalibrated.
+After calibration
+    ``calibrated=True`` and the outputs of ``navigate(log, causal=True)`` for that sample (equal to
+    ~1e-12; bit-identical for the same float inputs). Those differ from the offline
+    ``navigate(log)`` by what needs the future: centred windows, the gyro bias trend between
+    stationary periods and the linear velocity detrending (§2.3), and the window sizes (from
+    the static period's median step instead of the whole log's).
+
+For a log whose median step over the first ``max_duration_s`` differs from the whole log's
+median step enough to change a window's rounding, the static period found by the navigator can
+differ from the batch one (the batch rule sizes its window from the whole log).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from imunav import fastpath
+from imunav.calibrate import StaticSettings, calibrate, find_static_period
+from imunav.errors import RecordError, SettingsError
+from imunav.methods import DEFAULT_METHOD, get_method
+from imunav.pipeline import NavSettings
+from imunav.records import BoolArray, Calibration, FloatArray, ImuLog
+from imunav.stationary import window_samples
+
+__all__ = ["NavChunk", "NavState", "Navigator"]
+
+
+class NavState(NamedTuple):
+    """The navigator's estimate after one sample (world frame, see the package conventions).
+
+    Attributes
+    ----------
+    t_s : float
+    pos_w_m, vel_w_mps : (3,) m, m/s
+    euler_rad : (3,) roll, pitch, yaw, rad
+    stationary : bool
+        At rest by the causal detector (Alg. 1); the static period counts as at rest.
+    calibrated : bool
+        False while the static period is being measured (the other fields are then NaN/False).
+    """
+
+    t_s: float
+    pos_w_m: FloatArray
+    vel_w_mps: FloatArray
+    euler_rad: FloatArray
+    stationary: bool
+    calibrated: bool
+
+
+class NavChunk(NamedTuple):
+    """The estimates after each sample of a chunk: as :class:`NavState`, with a leading (m,) axis."""
+
+    t_s: FloatArray
+    pos_w_m: FloatArray
+    vel_w_mps: FloatArray
+    euler_rad: FloatArray
+    stationary: BoolArray
+    calibrated: BoolArray
+
+
+def _uncalibrated(t_s: FloatArray) -> NavChunk:
+    m = t_s.size
+    nan = np.full((m, 3), np.nan)
+    return NavChunk(t_s, nan, nan.copy(), nan.copy(), np.zeros(m, bool), np.zeros(m, bool))
+
+
+def _part(chunk: NavChunk, rows: slice) -> NavChunk:
+    return NavChunk(
+        chunk.t_s[rows],
+        chunk.pos_w_m[rows],
+        chunk.vel_w_mps[rows],
+        chunk.euler_rad[rows],
+        chunk.stationary[rows],
+        chunk.calibrated[rows],
+    )
+
+
+class Navigator:
+    """Causal navigation, one sample (:meth:`update`) or one chunk (:meth:`update_many`) at a time.
+
+    Parameters
+    ----------
+    method : {"kf-zvc", "kf"}
+        The kf methods of :func:`imunav.pipeline.navigate` (ZVC mode "zupt", no low-pass).
+    settings : NavSettings, optional
+    check_every : int, optional
+        While calibrating, how many samples pass between two checks of the static-period rule
+        (default: a quarter of the minimum static period, at least 16).
+
+    Examples
+    --------
+    >>> nav = Navigator()                                   # doctest: +SKIP
+    >>> for t, w, f in samples:                             # doctest: +SKIP
+    ...     est = nav.update(t, w, f)                       # NavState
+    """
+
+    def __init__(
+        self,
+        method: str = DEFAULT_METHOD,
+        settings: NavSettings | None = None,
+        *,
+        check_every: int | None = None,
+    ) -> None:
+        self._method = get_method(method)
+        self._settings = settings or NavSettings()
+        if not self._method.kalman or self._method.lowpass or self._settings.zvc.mode != "zupt":
+            raise SettingsError(
+                f"the streaming navigator runs the kf methods in ZVC mode 'zupt', got {method!r}"
+            )
+        if check_every is not None and check_every < 1:
+            raise SettingsError(f"check_every must be >= 1, got {check_every}")
+        self._check_every = check_every
+        self._static: StaticSettings = self._settings.static
+        self._buf_t = np.empty(1024)
+        self._buf_g = np.empty((1024, 3))
+        self._buf_a = np.empty((1024, 3))
+        self._n_buf = 0
+        self._next_check = 0
+        self._t_last = -np.inf
+        self._state: FloatArray | None = None
+        self._calibration: Calibration | None = None
+        self._backfill: NavChunk | None = None
+
+    # ---- public ---------------------------------------------------------------------------
+
+    @property
+    def calibrated(self) -> bool:
+        """True once the static period is known and navigation runs."""
+        return self._state is not None
+
+    @property
+    def calibration(self) -> Calibration | None:
+        """The calibration of the static period (None until calibrated)."""
+        return self._calibration
+
+    def backfill(self) -> NavChunk | None:
+        """Outputs of the samples returned with ``calibrated=False`` (None until calibrated)."""
+        return self._backfill
+
+    def update(self, t_s: float, gyro_b_radps: ArrayLike, accel_b_mps2: ArrayLike) -> NavState:
+        """Process one sample: time (s), body rate (3,) rad/s, specific force (3,) m/s^2."""
+        t = float(t_s)
+        if not t > self._t_last:
+            raise RecordError(f"t_s must be strictly increasing: got t={t} after t={self._t_last}")
+        gyro = (
+            gyro_b_radps if type(gyro_b_radps) is np.ndarray else np.asarray(gyro_b_radps, dtype=np.float64)
+        )
+        accel = (
+            accel_b_mps2 if type(accel_b_mps2) is np.ndarray else np.asarray(accel_b_mps2, dtype=np.float64)
+        )
+        if self._state is None:
+            self._t_last = t
+            chunk = self._calibrating(
+                np.array([t]), np.reshape(gyro, (1, 3)), np.reshape(accel, (1, 3)), False
+            )
+            return NavState(
+                t,
+                chunk.pos_w_m[0],
+                chunk.vel_w_mps[0],
+                chunk.euler_rad[0],
+                bool(chunk.stationary[0]),
+                bool(chunk.calibrated[0]),
+            )
+        try:
+            code = fastpath.causal_one(self._state, t, gyro, accel)
+        except Exception as err:  # a wrong dtype or shape reaches numba's dispatcher
+            raise RecordError(
+                f"expected gyro and accel as float64 arrays of shape (3,), got {gyro!r}, {accel!r}"
+            ) from err
+        if code < 0:
+            raise RecordError(f"non-finite sample at t={t}: gyro {gyro!r}, accel {accel!r}")
+        self._t_last = t
+        o = self._state[fastpath.OFF_OUT : fastpath.OFF_OUT + 9].copy()
+        return NavState(t, o[0:3], o[3:6], o[6:9], code == 1, True)
+
+    def update_many(self, t_s: ArrayLike, gyro_b_radps: ArrayLike, accel_b_mps2: ArrayLike) -> NavChunk:
+        """Process a chunk: times (m,), body rates (m, 3), specific forces (m, 3)."""
+        t = np.ascontiguousarray(t_s, dtype=np.float64)
+        gyro = np.ascontiguousarray(gyro_b_radps, dtype=np.float64)
+        accel = np.ascontiguousarray(accel_b_mps2, dtype=np.float64)
+        m = t.size
+        if t.ndim != 1 or gyro.shape != (m, 3) or accel.shape != (m, 3):
+            got = f"{t.shape}, {gyro.shape}, {accel.shape}"
+            raise RecordError(f"expected shapes t (m,), gyro (m, 3), accel (m, 3), got {got}")
+        if m == 0:
+            return _uncalibrated(t)
+        if not (t[0] > self._t_last and np.all(t[1:] > t[:-1])):
+            raise RecordError("t_s must be strictly increasing (also across chunks)")
+        if not (np.all(np.isfinite(gyro)) and np.all(np.isfinite(accel)) and np.all(np.isfinite(t))):
+            raise RecordError("non-finite value in the chunk")
+        self._t_last = float(t[-1])
+        if self._state is None:
+            return self._calibrating(t, gyro, accel, True)
+        return self._run(t, gyro, accel)
+
+    # ---- internals --------------------------------------------------------------------------
+
+    def _run(self, t: FloatArray, gyro: FloatArray, accel: FloatArray) -> NavChunk:
+        assert self._state is not None
+        m = t.size
+        still = np.empty(m, dtype=np.bool_)
+        pos, vel, euler, gbias, abias = (np.empty((m, 3)) for _ in range(5))
+        fastpath.causal_kernel(self._state, t, gyro, accel, still, pos, vel, euler, gbias, abias)
+        return NavChunk(t, pos, vel, euler, still, np.ones(m, dtype=np.bool_))
+
+    def _append(self, t: FloatArray, gyro: FloatArray, accel: FloatArray) -> None:
+        need = self._n_buf + t.size
+        if need > self._buf_t.size:
+            size = max(need, 2 * self._buf_t.size)
+            self._buf_t = np.resize(self._buf_t, size)
+            self._buf_g = np.resize(self._buf_g, (size, 3))
+            self._buf_a = np.resize(self._buf_a, (size, 3))
+        self._buf_t[self._n_buf : need] = t
+        self._buf_g[self._n_buf : need] = gyro
+        self._buf_a[self._n_buf : need] = accel
+        self._n_buf = need
+
+    def _calibrating(self, t: FloatArray, gyro: FloatArray, accel: FloatArray, whole_chunk: bool) -> NavChunk:
+        n_before = self._n_buf
+        self._append(t, gyro, accel)
+        if not whole_chunk and self._n_buf < self._next_check:
+            return _uncalibrated(t)
+        log = self._decided()
+        if log is None:
+            return _uncalibrated(t)
+        # calibrate exactly as navigate(log, causal=True) does, then run the buffer through the kernel
+        calib = calibrate(log, None, self._static)
+        cal_hi = int(np.searchsorted(log.t_s, calib.stop_s, side="right"))
+        self._calibration = calib
+        self._state = fastpath.causal_state(log, calib, self._method, self._settings, cal_hi)
+        everything = self._run(log.t_s, log.gyro_b_radps, log.accel_b_mps2)
+        self._backfill = _part(everything, slice(0, n_before))
+        self._buf_t = np.empty(0)
+        self._buf_g = self._buf_a = np.empty((0, 3))
+        self._n_buf = 0
+        return _part(everything, slice(n_before, None))
+
+    def _decided(self) -> ImuLog | None:
+        """The buffer as a log once the static-period rule has decided, else None (next check set)."""
+        n = self._n_buf
+        t = self._buf_t[:n]
+        st = self._static
+        t0 = t[0]
+        if t[-1] < t0 + st.min_duration_s or n < 3:
+            self._next_check = n + 16
+            return None
+        log = ImuLog(t.copy(), self._buf_g[:n].copy(), self._buf_a[:n].copy(), {"source": "Navigator"})
+        if t[-1] >= t0 + st.max_duration_s:
+            return log  # the whole head is here: the rule decides (or raises CalibrationError)
+        n_min = int(np.searchsorted(t, t0 + st.min_duration_s))
+        every = self._check_every or max(16, n_min // 4)
+        self._next_check = n + every
+        w = window_samples(t, st.detector.window_s)
+        if n < n_min + w:
+            return None
+        _lo, hi = find_static_period(log, st)  # raises CalibrationError when the start is not quiet
+        return log if hi < n else None  # motion found: the period is known

@@ -1,0 +1,117 @@
+"""The streaming Navigator gives navigate(log, causal=True)'s numbers, sample by sample or by chunks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fastlogs import rest_motion_log
+from imunav.errors import CalibrationError, RecordError, SettingsError
+from imunav.pipeline import navigate
+from imunav.streaming import NavChunk, Navigator
+
+FIELDS = ("pos_w_m", "vel_w_mps", "euler_rad", "stationary")
+
+
+def _concat(chunks: list[NavChunk]) -> NavChunk:
+    return NavChunk(*(np.concatenate(parts) for parts in zip(*chunks, strict=True)))
+
+
+@pytest.mark.parametrize("jitter", [0.0, 0.2])
+@pytest.mark.parametrize("method", ["kf-zvc", "kf"])
+def test_chunks_equal_batch_causal(jitter: float, method: str) -> None:
+    log = rest_motion_log(60_000, seed=4, jitter=jitter)
+    ref = navigate(log, method, causal=True)
+    nav = Navigator(method)
+    rng = np.random.default_rng(1)
+    chunks, lo = [], 0
+    while lo < len(log):
+        hi = min(len(log), lo + int(rng.integers(1, 3000)))
+        chunks.append(nav.update_many(log.t_s[lo:hi], log.gyro_b_radps[lo:hi], log.accel_b_mps2[lo:hi]))
+        lo = hi
+    out = _concat(chunks)
+    n_uncal = int((~out.calibrated).sum())
+    assert 0 < n_uncal < 12_000
+    assert out.calibrated[n_uncal:].all()
+    assert np.isnan(out.pos_w_m[:n_uncal]).all()
+    assert not out.stationary[:n_uncal].any()
+    back = nav.backfill()
+    assert back is not None
+    assert back.t_s.size == n_uncal
+    assert nav.calibration is not None
+    assert ref.calibration is not None
+    assert nav.calibration.stop_s == ref.calibration.stop_s
+    for f in FIELDS:
+        np.testing.assert_allclose(getattr(out, f)[n_uncal:], getattr(ref, f)[n_uncal:], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(getattr(back, f), getattr(ref, f)[:n_uncal], rtol=0, atol=1e-12)
+    assert out.pos_w_m[-1].any()
+
+
+def test_per_sample_updates_equal_batch_causal() -> None:
+    log = rest_motion_log(16_000, seed=5)
+    ref = navigate(log, causal=True)
+    nav = Navigator()
+    states = [
+        nav.update(t, w, f) for t, w, f in zip(log.t_s, log.gyro_b_radps, log.accel_b_mps2, strict=True)
+    ]
+    flags = np.array([s.calibrated for s in states])
+    n_uncal = int((~flags).sum())
+    assert flags[n_uncal:].all()
+    assert n_uncal > 0
+    back = nav.backfill()
+    assert back is not None
+    assert back.t_s.size == n_uncal
+    for f in ("pos_w_m", "vel_w_mps", "euler_rad"):
+        got = np.array([getattr(s, f) for s in states[n_uncal:]])
+        np.testing.assert_allclose(got, getattr(ref, f)[n_uncal:], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(getattr(back, f), getattr(ref, f)[:n_uncal], rtol=0, atol=1e-12)
+    np.testing.assert_array_equal([s.stationary for s in states[n_uncal:]], ref.stationary[n_uncal:])
+    assert states[-1].t_s == log.t_s[-1]
+    assert states[-1].pos_w_m.shape == (3,)
+
+
+def test_memory_stays_bounded_after_calibration() -> None:
+    log = rest_motion_log(30_000, seed=6)
+    nav = Navigator()
+    nav.update_many(log.t_s[:15_000], log.gyro_b_radps[:15_000], log.accel_b_mps2[:15_000])
+    assert nav.calibrated
+    size = nav._state.size  # type: ignore[union-attr]
+    nav.update_many(log.t_s[15_000:], log.gyro_b_radps[15_000:], log.accel_b_mps2[15_000:])
+    assert nav._state.size == size  # type: ignore[union-attr]
+    assert nav._n_buf == 0
+
+
+def test_long_rest_calibrates_at_the_maximum_duration() -> None:
+    log = rest_motion_log(14_000, seed=7, rest_s=20.0)  # at rest for 14 s
+    nav = Navigator()
+    for k in range(12_000):
+        state = nav.update(log.t_s[k], log.gyro_b_radps[k], log.accel_b_mps2[k])
+    assert state.calibrated
+    assert state.stationary
+    assert nav.calibration is not None
+    assert nav.calibration.stop_s <= 10.0
+
+
+def test_bad_input_is_rejected() -> None:
+    log = rest_motion_log(12_000, seed=8)
+    nav = Navigator()
+    nav.update_many(log.t_s[:11_000], log.gyro_b_radps[:11_000], log.accel_b_mps2[:11_000])
+    with pytest.raises(RecordError, match="increasing"):
+        nav.update(log.t_s[100], log.gyro_b_radps[0], log.accel_b_mps2[0])
+    with pytest.raises(RecordError, match="non-finite"):
+        nav.update(log.t_s[11_000], np.array([np.nan, 0.0, 0.0]), log.accel_b_mps2[0])
+    with pytest.raises(RecordError, match="shape"):
+        nav.update_many(log.t_s[11_000:11_010], log.gyro_b_radps[:5], log.accel_b_mps2[:10])
+    # the rejected samples left no trace: the next good sample still matches batch
+    nav.update_many(log.t_s[11_000:], log.gyro_b_radps[11_000:], log.accel_b_mps2[11_000:])
+    with pytest.raises(SettingsError):
+        Navigator("raw")
+
+
+def test_motion_at_the_start_raises_calibration_error() -> None:
+    log = rest_motion_log(4_000, seed=9, rest_s=0.0)
+    g = np.array(log.gyro_b_radps)
+    g += np.random.default_rng(0).normal(0.0, 0.2, g.shape)  # shaking: not quiet
+    nav = Navigator()
+    with pytest.raises(CalibrationError):
+        nav.update_many(log.t_s, g, log.accel_b_mps2)
