@@ -502,6 +502,11 @@ def _end_error_ratio(st: _Stats, lpf: str) -> float:
     return st.mean(f"translation.{lpf}.end_error_xy") / st.mean("translation.kf-zvc.end_error_xy")
 
 
+def _paper_lpf_end_error_m() -> float:
+    tx, ty = paper("translation.true_x_m"), paper("translation.true_y_m")
+    return math.hypot(paper("translation.lpf_x_m") - tx, paper("translation.lpf_y_m") - ty)
+
+
 def _paper_end_error_ratio() -> float:
     tx, ty = paper("translation.true_x_m"), paper("translation.true_y_m")
     lpf = math.hypot(paper("translation.lpf_x_m") - tx, paper("translation.lpf_y_m") - ty)
@@ -919,8 +924,11 @@ def _section_differences(d: _Doc, c: _Ctx) -> None:
             f"{paper('translation.lpf_y_m')} m; our calibrated `lpf` ends at "
             f"{st.mean('translation.lpf.final_x'):.3f} / {st.mean('translation.lpf.final_y'):.3f} m, "
             "because it removes the bias and levels from the static period before filtering. Our "
-            f"uncalibrated reading (`lpf (no calibration)`, {st.mean(nc + '.final_x'):.3f} / "
-            f"{st.mean(nc + '.final_y'):.3f} m) is worse but nowhere near 35 m: that needs the "
+            "uncalibrated reading (`lpf (no calibration)`) ends on average "
+            f"{st.mean(nc + '.end_error_xy'):.2f} m (std {st.std(nc + '.end_error_xy'):.2f} m) from the "
+            "goal, "
+            f"against {st.mean('translation.kf-zvc.end_error_xy'):.3f} m for kf-zvc: far worse, but nowhere "
+            f"near the paper's {_paper_lpf_end_error_m():.1f} m, which needs the "
             f"≈ {ax_off:.1f} m/s² offset computed above, which our level sensor model does not have.",
             f"**Roll KF.** The paper's KF error ({paper('roll.kf_final_error_deg')}°) needs a rate error "
             f"of about {_kf_rate_radps():.4f} rad/s that its own static test does not show; our `kf` "
