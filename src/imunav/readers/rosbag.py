@@ -63,9 +63,10 @@ def _layout(ros2: bool, strlen: int) -> tuple[np.dtype[Any], int]:
 def decode_fast(raws: list[bytes], *, ros2: bool) -> Decoded | None:
     """Decode Imu messages from their raw bytes with fixed offsets; None if any message does not fit."""
     n = len(raws)
-    lengths = np.fromiter((len(r) for r in raws), dtype=np.int64, count=n)
+    lengths = np.array(list(map(len, raws)), dtype=np.int64)
     out = Decoded(n)
-    for length in np.unique(lengths):
+    groups = np.unique(lengths)
+    for length in groups:
         idx = np.flatnonzero(lengths == length)
         first = raws[int(idx[0])]
         if length < 16 or (ros2 and first[:4] != _CDR_LE):
@@ -74,7 +75,9 @@ def decode_fast(raws: list[bytes], *, ros2: bool) -> Decoded | None:
         dtype, size = _layout(ros2, strlen)
         if size != length:
             return None
-        arr = np.frombuffer(b"".join(raws[int(i)] for i in idx), dtype=dtype)
+        # one frame_id length (the common case): join the list as is, no per-message indexing
+        joined = b"".join(raws) if groups.size == 1 else b"".join([raws[i] for i in idx.tolist()])
+        arr = np.frombuffer(joined, dtype=dtype)
         if np.any(arr["slen"] != strlen) or (ros2 and np.any(arr["enc"] != np.void(_CDR_LE))):
             return None
         sec = arr["sec"].astype(np.int64)
@@ -136,7 +139,7 @@ def read_rosbag(path: str | Path, *, topic: str | None = None, fast: bool = True
             raws: list[bytes] = []
             rec: list[int] = []
             for _, t_ns, raw in reader.messages(connections=conns):
-                raws.append(bytes(raw))
+                raws.append(raw)
                 rec.append(t_ns)
             if not raws:
                 raise ReaderError(f"{source}: topic {topic} has no messages")
