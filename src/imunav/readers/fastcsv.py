@@ -13,11 +13,12 @@ exact operands, Clinger's fast path); other values are computed in double-double
 ``float(text)`` except, very rarely, 1 ulp off next to a rounding tie. Exponents beyond +-280 go to
 the reference path.
 Digits beyond the 19th are dropped (relative change < 1e-18); 19-digit integers (ns stamps) are
-exact up to the one rounding of ``float(int)``. Tested against the
-reference in tests/test_readers_csv.py.
+exact up to the one rounding of ``float(int)``. Tested against the reference in
+tests/test_readers_csv.py.
 
-Measured on a 3.6 M-row EuRoC csv (502 MB): ``np.loadtxt`` 5.3 s, ``np.fromstring(sep=",")``
-6.2 s, this scanner about 1 s (see the readers' report in the tests).
+Measured on a 3.6 M-row EuRoC csv (502 MB, 17-digit values) on a shared 2-core VM:
+``np.loadtxt`` 5.3 s, ``np.fromstring(sep=",")`` 6.2 s, this scanner 1.2 s of compute per core;
+``read()`` end to end 2.4-2.8 s (file read 0.27 s, the rest is page faults of the fresh arrays).
 """
 
 from __future__ import annotations
