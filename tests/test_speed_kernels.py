@@ -17,6 +17,7 @@ from imunav.stationary import (
     StationarySettings,
     detect_stationary,
     rolling_mean_var,
+    stationary_runs,
     steps_from_median,
     thresholds,
 )
@@ -159,7 +160,10 @@ def _causal_oracle(log: ImuLog, method: str) -> tuple[np.ndarray, np.ndarray, np
         run = run + 1 if rest else 0
         still[k] = k < cal_hi or (raw[k] and run >= min_len)
     rate = gyro - calib.gyro_bias_b_radps
-    tilt = level_from_specific_force(mean[:, 3:6] + calib.accel_mean_b_mps2)[:, :2]
+    run_mean = np.zeros((t.size, 3))  # the specific force's mean over the stationary run so far
+    for a, b in stationary_runs(still):
+        run_mean[a:b] = np.cumsum(accel[a:b], axis=0) / np.arange(1, b - a + 1)[:, None]
+    tilt = level_from_specific_force(run_mean)[:, :2]
     euler, gbias, _ = gyro_filter(t, rate, tilt, still, calib, s.gyro_kf, use_updates=m.zvc)
     acc_w = world_acceleration(t, euler, rate - gbias, accel, calib.gravity_mps2)
     pos, vel, _ab, _ = accel_filter(t, acc_w, still, calib, s.accel_kf, use_updates=m.zvc)

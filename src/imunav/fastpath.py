@@ -25,7 +25,7 @@ Causal semantics (what ``navigate(causal=True)`` and the Navigator compute, both
 calibration ends); the detector at sample k uses the trailing window of min(k + 1, w) samples;
 samples of the static period are at rest and count toward the onset delay (a sample after it is at
 rest when the last ``min_len`` samples all were); the gyro bias is mu_0; roll and pitch are measured
-against the trailing-window mean specific force; velocity is zero where at rest.
+against the mean specific force of the stationary run so far; velocity is zero where at rest.
 """
 
 from __future__ import annotations
@@ -72,10 +72,12 @@ OFF_G = 48
 OFF_A = OFF_G + GYRO_STATE_SIZE
 # per-sample output (pos, vel, euler) of causal_one
 OFF_OUT = OFF_A + ACCEL_STATE_SIZE
-# detector: sample count, consecutive at-rest count, sums (7), sums of squares (7), ring (w x 7)
+# detector: sample count, consecutive at-rest count, sums (7), sums of squares (7),
+# specific-force sum (3) and sample count of the current stationary run, ring (w x 7)
 OFF_D = OFF_OUT + 9
 D_K, D_RUN, D_S, D_S2 = OFF_D, OFF_D + 1, OFF_D + 2, OFF_D + 9
-OFF_RING = OFF_D + 16
+D_TS, D_TN = OFF_D + 16, OFF_D + 19
+OFF_RING = OFF_D + 20
 N_SIGNALS = 7
 #: Relative margin of the squared thresholds inside which the exact sqrt comparison is made.
 TH_EPS = 1e-9
@@ -344,12 +346,22 @@ def _causal_sample(  # noqa: PLR0917
     upd = still and state[P_UPDATES] > 0.0
     tilt_roll = 0.0
     tilt_pitch = 0.0
+    # mean specific force of the stationary run so far (stationary.run_means(causal=True))
+    if still:
+        if state[D_TN] == 0.0:
+            state[D_TS] = 0.0
+            state[D_TS + 1] = 0.0
+            state[D_TS + 2] = 0.0
+        state[D_TS] += f0
+        state[D_TS + 1] += f1
+        state[D_TS + 2] += f2
+        state[D_TN] += 1.0
+    else:
+        state[D_TN] = 0.0
     if upd and state[P_TILT] > 0.0:
-        cnt = float(min(k + 1, int(state[P_W])))
+        cnt = state[D_TN]
         tilt_roll, tilt_pitch = level_roll_pitch(
-            state[D_S + 3] / cnt + state[P_AMEAN],
-            state[D_S + 4] / cnt + state[P_AMEAN + 1],
-            state[D_S + 5] / cnt + state[P_AMEAN + 2],
+            state[D_TS] / cnt, state[D_TS + 1] / cnt, state[D_TS + 2] / cnt
         )
     _nav_core(
         state,
@@ -486,6 +498,24 @@ def run_bounds(mask: NDArray[np.bool_]) -> NDArray[np.int64]:
 
 
 @kernel
+def run_tilts(accel: NDArray[np.float64], runs: NDArray[np.int64]) -> NDArray[np.float64]:
+    """Roll, pitch (m, 2) of the mean specific force of each run (stationary.run_means offline)."""
+    out = np.empty((runs.shape[0], 2))
+    for r in range(runs.shape[0]):
+        a, b = runs[r, 0], runs[r, 1]
+        s0 = 0.0
+        s1 = 0.0
+        s2 = 0.0
+        for k in range(a, b):
+            s0 += accel[k, 0]
+            s1 += accel[k, 1]
+            s2 += accel[k, 2]
+        cnt = float(b - a)
+        out[r, 0], out[r, 1] = level_roll_pitch(s0 / cnt, s1 / cnt, s2 / cnt)
+    return out
+
+
+@kernel
 def offline_kernel(  # noqa: PLR0917
     state: NDArray[np.float64],
     t_s: NDArray[np.float64],
@@ -494,6 +524,8 @@ def offline_kernel(  # noqa: PLR0917
     still_mask: NDArray[np.bool_],
     knot_t: NDArray[np.float64],
     knot_b: NDArray[np.float64],
+    run_stop: NDArray[np.int64],
+    run_tilt: NDArray[np.float64],
     pos: NDArray[np.float64],
     vel: NDArray[np.float64],
     euler: NDArray[np.float64],
@@ -502,20 +534,14 @@ def offline_kernel(  # noqa: PLR0917
 ) -> None:
     """Pass B: gyro bias (knots, as np.interp; mu_0 without knots) -> filters, rotation, per sample.
 
-    Roll and pitch are measured against the mean specific force of the window centred on the
-    sample (the trailing window ending w // 2 later), as ``pipeline._window_mean(centered=True)``.
+    While stationary, roll and pitch are measured against the mean specific force of the whole
+    stationary run (``run_tilt`` per run, runs ending at ``run_stop``; pipeline's run_means).
     """
     n = t_s.shape[0]
-    w = int(state[P_W])
-    shift = w // 2
     m = knot_t.shape[0]
     upd_on = state[P_UPDATES] > 0.0
-    tilt_on = state[P_TILT] > 0.0
     j = 0  # knot interval
-    jj = -1  # last sample in the tilt window sums
-    s0 = 0.0
-    s1 = 0.0
-    s2 = 0.0
+    r = 0  # stationary run
     b0 = state[P_MU0]
     b1 = state[P_MU0 + 1]
     b2 = state[P_MU0 + 2]
@@ -536,32 +562,15 @@ def offline_kernel(  # noqa: PLR0917
                 b0 = (knot_b[j + 1, 0] - knot_b[j, 0]) / dtk * x + knot_b[j, 0]
                 b1 = (knot_b[j + 1, 1] - knot_b[j, 1]) / dtk * x + knot_b[j, 1]
                 b2 = (knot_b[j + 1, 2] - knot_b[j, 2]) / dtk * x + knot_b[j, 2]
-        # window sums of the specific force up to sample min(k + shift, n - 1) (rolling_mean_var)
-        target = min(k + shift, n - 1)
-        while jj < target:
-            jj += 1
-            s0 += accel[jj, 0]
-            s1 += accel[jj, 1]
-            s2 += accel[jj, 2]
-            if jj >= w:
-                s0 -= accel[jj - w, 0]
-                s1 -= accel[jj - w, 1]
-                s2 -= accel[jj - w, 2]
-            if jj % RESUM == RESUM - 1:
-                s0 = 0.0
-                s1 = 0.0
-                s2 = 0.0
-                for i in range(max(0, jj - w + 1), jj + 1):
-                    s0 += accel[i, 0]
-                    s1 += accel[i, 1]
-                    s2 += accel[i, 2]
         still = still_mask[k]
         upd = still and upd_on
         tilt_roll = 0.0
         tilt_pitch = 0.0
-        if upd and tilt_on:
-            cnt = float(min(jj + 1, w))
-            tilt_roll, tilt_pitch = level_roll_pitch(s0 / cnt, s1 / cnt, s2 / cnt)
+        if still:
+            while run_stop[r] <= k:
+                r += 1
+            tilt_roll = run_tilt[r, 0]
+            tilt_pitch = run_tilt[r, 1]
         _nav_core(
             state, gs, acs, t, gyro[k, 0] - b0, gyro[k, 1] - b1, gyro[k, 2] - b2, accel[k, 0], accel[k, 1],
             accel[k, 2], upd, tilt_roll, tilt_pitch,
@@ -671,7 +680,7 @@ def _bias_knots(
     t_s: FloatArray, gyro: FloatArray, still: BoolArray, min_samples: int
 ) -> tuple[FloatArray, FloatArray]:
     """Knots of zvc.gyro_bias_trend: each long enough stationary run's mean at its two ends."""
-    runs = run_bounds(still)
+    runs = run_bounds(still)  # pass B
     runs = runs[runs[:, 1] - runs[:, 0] >= min_samples]
     knot_t = np.empty(2 * len(runs))
     knot_b = np.empty((2 * len(runs), 3))
@@ -709,8 +718,12 @@ def navigate_offline(
         knot_t, knot_b = _bias_knots(t, gyro, still, min_n)
     else:
         knot_t, knot_b = np.empty(0), np.empty((0, 3))
+    runs = run_bounds(still)
+    tilts = run_tilts(accel, runs)
     pos, vel, euler, gbias, abias = _outputs(n)
-    offline_kernel(st, t, gyro, accel, still, knot_t, knot_b, pos, vel, euler, gbias, abias)  # pass B
+    offline_kernel(
+        st, t, gyro, accel, still, knot_t, knot_b, runs[:, 1].copy(), tilts, pos, vel, euler, gbias, abias
+    )
     if detrend:
         detrend_kernel(t, still, vel, pos)  # pass C
     return Trajectory(

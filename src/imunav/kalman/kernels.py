@@ -35,6 +35,9 @@ TWO_PI = 2.0 * math.pi
 
 @kernel
 def _wrap(a: float) -> float:
+    """Wrap to [-pi, pi) (frames.wrap_angle); an angle already inside is returned unchanged."""
+    if -math.pi <= a < math.pi:
+        return a
     return (a + math.pi) % TWO_PI - math.pi
 
 
