@@ -38,7 +38,13 @@ from imunav.errors import (
     SettingsError,
     UnitsError,
 )
+from imunav.evaluate import EvaluationReport, evaluate
+from imunav.pipeline import NavSettings, navigate
+from imunav.readers import read, read_truth
 from imunav.records import Calibration, GroundTruth, ImuLog, Trajectory
+from imunav.sim import SensorErrors, simulate
+from imunav.streaming import Navigator
+from imunav.writers import write, write_summary
 
 __version__ = "0.1.0"
 
@@ -46,14 +52,25 @@ __all__ = [
     "Calibration",
     "CalibrationError",
     "EvaluationError",
+    "EvaluationReport",
     "GroundTruth",
     "ImuLog",
     "ImuNavError",
     "ImuNavWarning",
+    "NavSettings",
+    "Navigator",
     "ReaderError",
     "RecordError",
+    "SensorErrors",
     "SettingsError",
     "Trajectory",
     "UnitsError",
     "__version__",
+    "evaluate",
+    "navigate",
+    "read",
+    "read_truth",
+    "simulate",
+    "write",
+    "write_summary",
 ]

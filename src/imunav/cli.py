@@ -52,8 +52,10 @@ def _cmd_run(args: argparse.Namespace, out: TextIO) -> int:
     from imunav.pipeline import navigate
     from imunav.summary import format_summary, run_summary
 
+    from imunav.presets import get_preset
+
     log = _read(args)
-    traj = navigate(log, args.method, static=args.static, causal=args.causal)
+    traj = navigate(log, args.method, get_preset(args.preset), static=args.static, causal=args.causal)
     summary = run_summary(log, traj)
     print(format_summary(summary), file=out)
     if args.output:
@@ -204,6 +206,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--causal", action="store_true", help="use past samples only (what the streaming navigator computes)"
+    )
+    p.add_argument(
+        "--preset",
+        default="quad",
+        choices=("quad", "foot"),
+        help="settings for the kind of motion: quad (the paper's, default) or foot (foot-mounted IMU)",
     )
     _add_input_options(p)
     p.set_defaults(func=_cmd_run)

@@ -21,7 +21,7 @@ from imunav.records import Calibration, FloatArray, ImuLog, Trajectory
 from imunav.stationary import (
     StationarySettings,
     detect_stationary,
-    rolling_mean_var,
+    run_means,
     window_samples,
 )
 from imunav.strapdown import (
@@ -51,14 +51,6 @@ class NavSettings:
     accel_kf: AccelKfSettings = field(default_factory=AccelKfSettings)
     zvc: ZvcSettings = field(default_factory=ZvcSettings)
     lpf: LpfSettings = field(default_factory=LpfSettings)
-
-
-def _window_mean(x: FloatArray, window: int, centered: bool) -> FloatArray:
-    mean, _var = rolling_mean_var(np.ascontiguousarray(x), window)
-    if centered:
-        shift = window // 2
-        mean = np.concatenate((mean[shift:], np.repeat(mean[-1:], shift, axis=0)))
-    return mean
 
 
 def _trim_to_static(log: ImuLog, calib: Calibration) -> tuple[ImuLog, int, int]:
@@ -154,8 +146,7 @@ def navigate_staged(
     # attitude: gyro filters (eq. 4-7) or plain strapdown
     gyro_bias_state = np.zeros_like(rate_b)
     if m.kalman:
-        w = window_samples(t, s.stationary.window_s)
-        tilt = level_from_specific_force(_window_mean(accel, w, centered=not causal))[:, :2]
+        tilt = level_from_specific_force(run_means(accel, still, causal=causal))[:, :2]
         euler, gyro_bias_state, _st = gyro_filter(t, rate_b, tilt, still, calib, s.gyro_kf, use_updates=m.zvc)
     else:
         euler = integrate_attitude(t, rate_b, calib.euler0_rad)

@@ -248,3 +248,18 @@ def stationary_runs(mask: BoolArray) -> list[tuple[int, int]]:
     padded = np.concatenate(([False], mask, [False]))
     edges = np.flatnonzero(np.diff(padded.astype(np.int8)))
     return [(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
+def run_means(x: FloatArray, stationary: BoolArray, *, causal: bool) -> FloatArray:
+    """Mean of ``x`` (n, m) over each stationary run: the whole run (offline) or the run so far (causal).
+
+    Zero outside the runs. Used for the gravity direction measured while at rest: a window that
+    crosses the run's edge would take the start or end of a motion's acceleration for tilt.
+    """
+    out = np.zeros_like(x)
+    for a, b in stationary_runs(stationary):
+        if causal:
+            out[a:b] = np.cumsum(x[a:b], axis=0) / np.arange(1, b - a + 1)[:, None]
+        else:
+            out[a:b] = x[a:b].mean(axis=0)
+    return out

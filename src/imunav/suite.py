@@ -398,15 +398,18 @@ def _xio(ctx: _Ctx) -> Iterator[SuiteRow]:
             truth="loop closure: final displacement = 0",
             alignment="none (final minus first position)",
             notes=f"foot-mounted NGIMU, ~{XIO_WALK_M[label]:g} m loop; published (Gait-Tracking) "
-            f"{XIO_PUBLISHED_M[label]} m",
+            f"{XIO_PUBLISHED_M[label]} m; settings: imunav.presets 'foot'",
         )
         if not path.is_file():
             yield from _skip(name, name, ctx.methods, f"missing {path}")
             continue
 
         def rows(path: Path = path, base: SuiteRow = base, label: str = label) -> Iterator[SuiteRow]:
+            from imunav.presets import get_preset
+
             log = _read(path)
-            yield from _per_method(ctx, base, log, _loop_closure(label))
+            foot = {"settings": get_preset("foot")}
+            yield from _per_method(ctx, base, log, _loop_closure(label), nav_kw=foot)
 
         yield from _guarded(ctx, name, name, rows)
 
