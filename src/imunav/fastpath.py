@@ -51,8 +51,9 @@ from imunav.kalman.kernels import (
     gyro_step,
 )
 from imunav.methods import Method
-from imunav.records import BoolArray, Calibration, FloatArray, ImuLog, Trajectory
+from imunav.records import Calibration, FloatArray, ImuLog, Trajectory
 from imunav.stationary import steps_from_median, thresholds, window_samples
+from imunav.zvc import bias_knots
 
 if TYPE_CHECKING:
     from imunav.pipeline import NavSettings
@@ -94,7 +95,7 @@ def state_size(window: int) -> int:
 
 
 @kernel
-def rotate_euler(  # noqa: PLR0917
+def rotate_euler(
     sr: float, cr: float, sp: float, cp: float, sy: float, cy: float, x0: float, x1: float, x2: float
 ) -> tuple[float, float, float]:
     """``Rz(yaw) Ry(pitch) Rx(roll) @ x`` from the angles' sines and cosines (paper eq. 3, corrected)."""
@@ -106,7 +107,7 @@ def rotate_euler(  # noqa: PLR0917
 
 
 @kernel
-def rotate_rotvec(  # noqa: PLR0917
+def rotate_rotvec(
     v0: float, v1: float, v2: float, x0: float, x1: float, x2: float
 ) -> tuple[float, float, float]:
     """``exp([v]x) @ x`` (Rodrigues), series-expanded for small angles (error < 1e-22 there)."""
@@ -128,7 +129,7 @@ def rotate_rotvec(  # noqa: PLR0917
 
 
 @kernel
-def world_acceleration_kernel(  # noqa: PLR0917
+def world_acceleration_kernel(
     t_s: NDArray[np.float64],
     euler_rad: NDArray[np.float64],
     rate_b: NDArray[np.float64],
@@ -167,7 +168,7 @@ def level_roll_pitch(f0: float, f1: float, f2: float) -> tuple[float, float]:
 
 
 @kernel
-def _nav_core(  # noqa: PLR0917
+def _nav_core(
     state: NDArray[np.float64],
     gs: NDArray[np.float64],
     acs: NDArray[np.float64],
@@ -251,7 +252,7 @@ def _below(state: NDArray[np.float64], i: int, var: float) -> bool:
 
 
 @kernel
-def _detect_step(  # noqa: PLR0917
+def _detect_step(
     state: NDArray[np.float64], g0: float, g1: float, g2: float, f0: float, f1: float, f2: float
 ) -> bool:
     """Push one raw sample into the detector; True when the trailing window says "at rest".
@@ -331,7 +332,7 @@ def detect_kernel(
 
 
 @kernel
-def _causal_sample(  # noqa: PLR0917
+def _causal_sample(
     state: NDArray[np.float64], t: float, g0: float, g1: float, g2: float, f0: float, f1: float, f2: float
 ) -> bool:
     """Detector, filters and ZVC for one sample (see the module docstring for the rules)."""
@@ -382,7 +383,7 @@ def _causal_sample(  # noqa: PLR0917
 
 
 @kernel
-def _write_outputs(  # noqa: PLR0917
+def _write_outputs(
     state: NDArray[np.float64],
     still: bool,
     k: int,
@@ -402,7 +403,7 @@ def _write_outputs(  # noqa: PLR0917
 
 
 @kernel
-def causal_kernel(  # noqa: PLR0917
+def causal_kernel(
     state: NDArray[np.float64],
     t_s: NDArray[np.float64],
     gyro: NDArray[np.float64],
@@ -516,7 +517,77 @@ def run_tilts(accel: NDArray[np.float64], runs: NDArray[np.int64]) -> NDArray[np
 
 
 @kernel
-def offline_kernel(  # noqa: PLR0917
+def knot_bias(
+    knot_t: NDArray[np.float64], knot_b: NDArray[np.float64], j: int, t: float
+) -> tuple[int, float, float, float]:
+    """Gyro bias at ``t`` from the trend knots (as ``np.interp``), for times visited in order.
+
+    ``j`` is the knot interval found for the previous time (start at 0); returns it updated.
+    """
+    m = knot_t.shape[0]
+    while j + 1 < m and knot_t[j + 1] <= t:
+        j += 1
+    if t <= knot_t[0]:
+        return j, knot_b[0, 0], knot_b[0, 1], knot_b[0, 2]
+    if j == m - 1 or t == knot_t[j]:
+        return j, knot_b[j, 0], knot_b[j, 1], knot_b[j, 2]
+    dtk = knot_t[j + 1] - knot_t[j]
+    x = t - knot_t[j]
+    return (
+        j,
+        (knot_b[j + 1, 0] - knot_b[j, 0]) / dtk * x + knot_b[j, 0],
+        (knot_b[j + 1, 1] - knot_b[j, 1]) / dtk * x + knot_b[j, 1],
+        (knot_b[j + 1, 2] - knot_b[j, 2]) / dtk * x + knot_b[j, 2],
+    )
+
+
+@kernel
+def pose_rotations(
+    t_s: NDArray[np.float64],
+    gyro: NDArray[np.float64],
+    knot_t: NDArray[np.float64],
+    knot_b: NDArray[np.float64],
+    mu0: NDArray[np.float64],
+    at: NDArray[np.int64],
+) -> NDArray[np.float64]:
+    """Body rotation from sample ``at[0]`` to each sample ``at[i]`` (increasing), quaternions (w, x, y, z).
+
+    Integrates the bias-corrected gyro (trend knots, or ``mu0`` without knots) as exact rotation
+    increments: q <- q * exp(omega_k dt_k / 2), each sample standing for (t_{k-1}, t_k].
+    """
+    out = np.empty((at.shape[0], 4))
+    m = knot_t.shape[0]
+    qw, qx, qy, qz = 1.0, 0.0, 0.0, 0.0
+    j = 0
+    b0, b1, b2 = mu0[0], mu0[1], mu0[2]
+    i = 0
+    for k in range(at[0], at[-1] + 1):
+        if k > at[0]:
+            t = t_s[k]
+            if m > 0:
+                j, b0, b1, b2 = knot_bias(knot_t, knot_b, j, t)
+            dt = t - t_s[k - 1]
+            v0 = (gyro[k, 0] - b0) * dt
+            v1 = (gyro[k, 1] - b1) * dt
+            v2 = (gyro[k, 2] - b2) * dt
+            th = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+            c = math.cos(0.5 * th)
+            sc = 0.5 - th * th / 48.0 if th < 1e-6 else math.sin(0.5 * th) / th
+            dw, dx, dy, dz = c, sc * v0, sc * v1, sc * v2
+            qw, qx, qy, qz = (
+                qw * dw - qx * dx - qy * dy - qz * dz,
+                qw * dx + qx * dw + qy * dz - qz * dy,
+                qw * dy - qx * dz + qy * dw + qz * dx,
+                qw * dz + qx * dy - qy * dx + qz * dw,
+            )
+        while i < at.shape[0] and at[i] == k:
+            out[i, 0], out[i, 1], out[i, 2], out[i, 3] = qw, qx, qy, qz
+            i += 1
+    return out
+
+
+@kernel
+def offline_kernel(
     state: NDArray[np.float64],
     t_s: NDArray[np.float64],
     gyro: NDArray[np.float64],
@@ -550,18 +621,7 @@ def offline_kernel(  # noqa: PLR0917
     for k in range(n):
         t = t_s[k]
         if m > 0:
-            while j + 1 < m and knot_t[j + 1] <= t:
-                j += 1
-            if t <= knot_t[0]:
-                b0, b1, b2 = knot_b[0, 0], knot_b[0, 1], knot_b[0, 2]
-            elif j == m - 1 or t == knot_t[j]:
-                b0, b1, b2 = knot_b[j, 0], knot_b[j, 1], knot_b[j, 2]
-            else:
-                dtk = knot_t[j + 1] - knot_t[j]
-                x = t - knot_t[j]
-                b0 = (knot_b[j + 1, 0] - knot_b[j, 0]) / dtk * x + knot_b[j, 0]
-                b1 = (knot_b[j + 1, 1] - knot_b[j, 1]) / dtk * x + knot_b[j, 1]
-                b2 = (knot_b[j + 1, 2] - knot_b[j, 2]) / dtk * x + knot_b[j, 2]
+            j, b0, b1, b2 = knot_bias(knot_t, knot_b, j, t)
         still = still_mask[k]
         upd = still and upd_on
         tilt_roll = 0.0
@@ -676,21 +736,6 @@ def make_state(
     return st
 
 
-def _bias_knots(
-    t_s: FloatArray, gyro: FloatArray, still: BoolArray, min_samples: int
-) -> tuple[FloatArray, FloatArray]:
-    """Knots of zvc.gyro_bias_trend: each long enough stationary run's mean at its two ends."""
-    runs = run_bounds(still)  # pass B
-    runs = runs[runs[:, 1] - runs[:, 0] >= min_samples]
-    knot_t = np.empty(2 * len(runs))
-    knot_b = np.empty((2 * len(runs), 3))
-    for i, (a, b) in enumerate(runs):
-        knot_t[2 * i] = t_s[a]
-        knot_t[2 * i + 1] = t_s[b - 1]
-        knot_b[2 * i] = knot_b[2 * i + 1] = gyro[a:b].mean(axis=0)
-    return knot_t, knot_b
-
-
 def _outputs(n: int) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
     return np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
 
@@ -715,9 +760,25 @@ def navigate_offline(
     detrend = method.zvc and method.detrend and s.zvc.detrend
     if detrend:
         min_n = max(2, steps_from_median(t, lambda dt: round(s.zvc.min_period_s * (1.0 / dt))))
-        knot_t, knot_b = _bias_knots(t, gyro, still, min_n)
+        knot_t, knot_b = bias_knots(t, gyro, still, min_n, w // 2)
     else:
         knot_t, knot_b = np.empty(0), np.empty((0, 3))
+    extra: dict[str, object] = {}
+    if detrend and s.zvc.pose_accel_bias:
+        from imunav.poses import correct_accel_bias
+
+        accel, calib, extra["pose_accel_bias"] = correct_accel_bias(
+            t, gyro, accel, still, knot_t, knot_b, calib, min_n, w // 2
+        )
+        st = make_state(
+            calib,
+            s,
+            window=w,
+            min_len=min_len,
+            cal_hi=cal_hi,
+            use_updates=method.zvc,
+            zero_velocity=method.zvc,
+        )
     runs = run_bounds(still)
     tilts = run_tilts(accel, runs)
     pos, vel, euler, gbias, abias = _outputs(n)
@@ -736,7 +797,7 @@ def navigate_offline(
         gyro_bias_b_radps=gbias,
         accel_bias_w_mps2=abias,
         calibration=calib,
-        meta={**log.meta, "method": method.name, "causal": False, "zvc_mode": s.zvc.mode},
+        meta={**log.meta, **extra, "method": method.name, "causal": False, "zvc_mode": s.zvc.mode},
     )
 
 

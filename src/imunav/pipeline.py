@@ -17,7 +17,8 @@ from imunav.calibrate import StaticSettings, calibrate
 from imunav.frames import level_from_specific_force
 from imunav.kalman import AccelKfSettings, GyroKfSettings, accel_filter, gyro_filter
 from imunav.methods import DEFAULT_METHOD, get_method
-from imunav.records import Calibration, FloatArray, ImuLog, Trajectory
+from imunav.poses import correct_accel_bias
+from imunav.records import Calibration, ImuLog, Trajectory
 from imunav.stationary import (
     StationarySettings,
     detect_stationary,
@@ -34,6 +35,7 @@ from imunav.strapdown import (
 from imunav.zvc import (
     ZvcSettings,
     alg2_literal,
+    bias_knots,
     detrend_velocity,
     gyro_bias_trend,
     integrate_velocity,
@@ -128,11 +130,18 @@ def navigate_staged(
     # gyro bias: mu_0, or (offline, detrend) its linear trend between stationary periods
     offline_zvc = m.zvc and m.detrend and s.zvc.detrend and not causal
     min_n = max(2, round(s.zvc.min_period_s * log.rate_hz))
+    margin = window_samples(t, s.stationary.window_s) // 2  # run edges a centred window may blur
     if offline_zvc:
-        bias_b = gyro_bias_trend(t, gyro, still, calib.gyro_bias_b_radps, min_n)
+        bias_b = gyro_bias_trend(t, gyro, still, calib.gyro_bias_b_radps, min_n, margin)
     else:
         bias_b = np.broadcast_to(calib.gyro_bias_b_radps, gyro.shape)
     rate_b = gyro - bias_b
+    extra: dict[str, object] = {}
+    if offline_zvc and s.zvc.pose_accel_bias:  # beyond the paper: bias from poses (imunav.poses)
+        knot_t, knot_b = bias_knots(t, gyro, still, min_n, margin)
+        accel, calib, extra["pose_accel_bias"] = correct_accel_bias(
+            t, gyro, accel, still, knot_t, knot_b, calib, min_n, margin
+        )
 
     if m.lowpass:
         rate_b = lowpass(t, rate_b, s.lpf)
@@ -186,5 +195,5 @@ def navigate_staged(
         gyro_bias_b_radps=bias_b + gyro_bias_state,
         accel_bias_w_mps2=accel_bias_w,
         calibration=calib,
-        meta={**log.meta, "method": m.name, "causal": causal, "zvc_mode": s.zvc.mode},
+        meta={**log.meta, **extra, "method": m.name, "causal": causal, "zvc_mode": s.zvc.mode},
     )

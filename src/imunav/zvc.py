@@ -117,31 +117,45 @@ def integrate_velocity(t_s: FloatArray, vel_w: FloatArray) -> FloatArray:
     return pos
 
 
+def bias_knots(
+    t_s: FloatArray, gyro_b_radps: FloatArray, stationary: BoolArray, min_samples: int, margin: int = 0
+) -> tuple[FloatArray, FloatArray]:
+    """Knots of the gyro bias trend: each stationary run's mean gyro at the run's two ends.
+
+    Each run is used without ``margin`` samples at either end (a centred detector window may
+    still hold a motion's end or start there); runs then shorter than ``min_samples`` are
+    ignored. Returns times (2k,) and biases (2k, 3).
+    """
+    runs = [
+        (a + margin, b - margin) for a, b in stationary_runs(stationary) if b - a - 2 * margin >= min_samples
+    ]
+    knot_t = np.empty(2 * len(runs))
+    knot_b = np.empty((2 * len(runs), 3))
+    for i, (a, b) in enumerate(runs):
+        knot_t[2 * i] = t_s[a]
+        knot_t[2 * i + 1] = t_s[b - 1]
+        knot_b[2 * i] = knot_b[2 * i + 1] = gyro_b_radps[a:b].mean(axis=0)
+    return knot_t, knot_b
+
+
 def gyro_bias_trend(
     t_s: FloatArray,
     gyro_b_radps: FloatArray,
     stationary: BoolArray,
     mu0: FloatArray,
     min_samples: int,
+    margin: int = 0,
 ) -> FloatArray:
     """Gyro bias (n, 3) that is each stationary period's mean there and linear in between.
 
-    Periods shorter than ``min_samples`` are ignored; before the first and after the last
-    period the bias is held. Without any usable period this is ``mu0`` everywhere.
+    Periods shorter than ``min_samples`` (after ``margin`` samples off each end, see
+    :func:`bias_knots`) are ignored; before the first and after the last period the bias is
+    held. Without any usable period this is ``mu0`` everywhere.
     """
-    t_knots: list[float] = []
-    b_knots: list[FloatArray] = []
-    for a, b in stationary_runs(stationary):
-        if b - a < min_samples:
-            continue
-        mean = gyro_b_radps[a:b].mean(axis=0)
-        t_knots += [float(t_s[a]), float(t_s[b - 1])]
-        b_knots += [mean, mean]
-    if not t_knots:
+    knot_t, knot_b = bias_knots(t_s, gyro_b_radps, stationary, min_samples, margin)
+    if knot_t.size == 0:
         return np.broadcast_to(mu0, gyro_b_radps.shape).copy()
-    tk = np.array(t_knots)
-    bk = np.array(b_knots)
-    return np.stack([np.interp(t_s, tk, bk[:, i]) for i in range(3)], axis=1)
+    return np.stack([np.interp(t_s, knot_t, knot_b[:, i]) for i in range(3)], axis=1)
 
 
 def literal_velocity_deadband(vel_w: FloatArray, threshold_mps: float) -> FloatArray:
