@@ -12,6 +12,7 @@ OUT    ?= out
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt -e '.[dev]'
+	$(BIN)/python -m imunav.warmup
 	touch $(STAMP)
 
 setup: $(STAMP)

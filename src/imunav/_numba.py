@@ -1,15 +1,69 @@
-"""The one place that imports numba, so every kernel is compiled the same way (cached on disk)."""
+"""The one place that imports numba, so every kernel is compiled the same way (cached on disk).
+
+numba's on-disk cache is keyed on the decorated function's own file only: a kernel that inlines
+a helper from another module keeps its old machine code after that helper changes. The cache
+therefore lives in a folder named after a hash of every source file of the package (and the
+numba version): any change to the package starts a fresh cache. The folder is
+``$IMUNAV_CACHE_DIR`` or ``~/.cache/imunav``; where it cannot be written, numba's default
+(``__pycache__`` beside the sources) is used.
+"""
 
 from __future__ import annotations
 
+import hashlib
+import os
 from collections.abc import Callable
-from typing import Any, TypeVar
+from functools import lru_cache
+from pathlib import Path
+from typing import Any, TypeVar, cast, overload
 
 import numba
 
 F = TypeVar("F", bound=Callable[..., Any])
 
 
-def kernel(func: F) -> F:
-    """Compile ``func`` with numba in nopython mode, cached on disk so the cost is paid once."""
-    return numba.njit(cache=True, nogil=True, fastmath=False)(func)  # type: ignore[no-any-return]
+@lru_cache(maxsize=1)
+def cache_dir() -> str | None:
+    """The numba cache folder for this exact package source, or None if it cannot be written."""
+    digest = hashlib.sha256(numba.__version__.encode())
+    for path in sorted(Path(__file__).parent.rglob("*.py")):
+        digest.update(path.read_bytes())
+    root = os.environ.get("IMUNAV_CACHE_DIR") or os.path.join(os.path.expanduser("~"), ".cache", "imunav")
+    folder = os.path.join(root, f"numba-{digest.hexdigest()[:16]}")
+    try:
+        os.makedirs(folder, exist_ok=True)
+        probe = os.path.join(folder, f".probe-{os.getpid()}")
+        with open(probe, "w", encoding="ascii") as f:
+            f.write("ok")
+        os.remove(probe)
+    except OSError:
+        return None
+    return folder
+
+
+def _compile(func: F, options: dict[str, Any]) -> F:
+    config: Any = numba.config  # numba's config module: its attributes are set at run time
+    folder = cache_dir()
+    previous = config.CACHE_DIR
+    if folder is not None:
+        config.CACHE_DIR = folder  # read when the dispatcher's cache locator is made
+    try:
+        compiled: Any = numba.njit(cache=True, nogil=True, fastmath=False, **options)(func)
+    finally:
+        config.CACHE_DIR = previous
+    return cast(F, compiled)
+
+
+@overload
+def kernel(func: F, /) -> F: ...
+@overload
+def kernel(*, inline: str = "never") -> Callable[[F], F]: ...
+def kernel(func: F | None = None, /, *, inline: str = "never") -> F | Callable[[F], F]:
+    """Compile ``func`` with numba in nopython mode, cached on disk so the cost is paid once.
+
+    Use as ``@kernel`` or ``@kernel(inline="always")`` (numba's inlining of small helpers).
+    """
+    options: dict[str, Any] = {} if inline == "never" else {"inline": inline}
+    if func is not None:
+        return _compile(func, options)
+    return lambda f: _compile(f, options)

@@ -28,10 +28,10 @@ import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from imunav._numba import kernel
 from imunav.errors import ReaderError
 
 # Exact doubles 10**k for k = 0..308 (float(10**k) is correctly rounded).
@@ -43,7 +43,7 @@ _SPACE, _CR, _TAB, _LF = 32, 13, 9, 10
 _MINUS, _PLUS, _DOT, _E, _LOWER_E, _HASH = 45, 43, 46, 69, 101, 35
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@kernel(inline="always")
 def _two_prod(a: float, b: float) -> tuple[float, float]:
     """Dekker: ``a * b == hi + lo`` exactly (no FMA needed)."""
     hi = a * b
@@ -57,7 +57,7 @@ def _two_prod(a: float, b: float) -> tuple[float, float]:
     return hi, lo
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@kernel(inline="always")
 def _dd_mul(a_hi: float, a_lo: float, p: float) -> tuple[float, float]:
     """Double-double ``(a_hi + a_lo) * p``, renormalised."""
     hi, lo = _two_prod(a_hi, p)
@@ -66,7 +66,7 @@ def _dd_mul(a_hi: float, a_lo: float, p: float) -> tuple[float, float]:
     return s, lo - (s - hi)
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@kernel(inline="always")
 def _dd_div(a_hi: float, a_lo: float, p: float) -> tuple[float, float]:
     """Double-double ``(a_hi + a_lo) / p`` (one Newton correction), renormalised."""
     q = a_hi / p
@@ -76,7 +76,7 @@ def _dd_div(a_hi: float, a_lo: float, p: float) -> tuple[float, float]:
     return s, q_lo - (s - q)
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@kernel(inline="always")
 def _to_double(m: np.uint64, e10: int, pow10: NDArray[np.float64]) -> float:
     """``m * 10**e10`` as a double: exact on Clinger's fast path, else via double-double steps."""
     x = float(m)
@@ -96,8 +96,8 @@ def _to_double(m: np.uint64, e10: int, pow10: NDArray[np.float64]) -> float:
     return float(hi + lo)
 
 
-@numba.njit(cache=True, nogil=True)
-def _scan(  # noqa: PLR0917 - numba kernels take positional arrays
+@kernel
+def _scan(
     buf: NDArray[np.uint8],
     pos: int,
     end: int,

@@ -15,10 +15,10 @@ import io
 from pathlib import Path
 from typing import Any, Final
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from imunav._numba import kernel
 from imunav.errors import ReaderError
 from imunav.readers.common import build_imu_log, row_namer, warn
 from imunav.records import ImuLog
@@ -29,7 +29,7 @@ _GYRO: Final = tuple(f"gyro_rad[{i}]" for i in range(3))
 _ACCEL: Final = tuple(f"accelerometer_m_s2[{i}]" for i in range(3))
 
 
-@numba.njit(cache=True)
+@kernel
 def _walk_messages(buf: NDArray[np.uint8]) -> int:
     """Offset where the chain of ULog messages (u16 size, u8 type, payload) ends; > size if cut."""
     pos = 16  # file header: magic, version, timestamp

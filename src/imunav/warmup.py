@@ -1,0 +1,49 @@
+"""Compile every numba kernel once, into the on-disk cache (``make setup`` runs it).
+
+``python -m imunav.warmup`` reads a small generated EuRoC file and navigates it with every
+method, offline and causal, and through the streaming navigator, so that the first real
+``imunav run`` finds the machine code cached instead of compiling for several seconds.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def warm_up() -> float:
+    """Compile the kernels; return the seconds it took."""
+    from imunav.methods import METHODS
+    from imunav.pipeline import navigate
+    from imunav.readers import read
+    from imunav.sim import simulate
+    from imunav.streaming import Navigator
+    from imunav.writers import write_euroc_imu
+
+    t0 = time.perf_counter()
+    log, _truth = simulate("quad-translation", rate_hz=100.0, seed=0)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "imu0.csv"
+        write_euroc_imu(log, path)
+        log = read(path)
+    for name in METHODS:
+        navigate(log, name)
+        navigate(log, name, causal=True)
+    nav = Navigator()
+    nav.update_many(log.t_s[:300], log.gyro_b_radps[:300], log.accel_b_mps2[:300])
+    for k in range(300, 320):
+        nav.update(float(log.t_s[k]), np.asarray(log.gyro_b_radps[k]), np.asarray(log.accel_b_mps2[k]))
+    return time.perf_counter() - t0
+
+
+def main() -> int:
+    """Entry point of ``python -m imunav.warmup``."""
+    print(f"imunav: numba kernels compiled and cached in {warm_up():.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
