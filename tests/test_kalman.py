@@ -59,7 +59,7 @@ def _random_case(seed: int, n: int, jitter: float, p_switch: float) -> tuple:
     tilt_source=st.sampled_from(["gravity", "hold"]),
     use_updates=st.booleans(),
 )
-def test_gyro_kernel_matches_the_reference(  # noqa: PLR0917 (hypothesis arguments)
+def test_gyro_kernel_matches_the_reference(
     seed: int, n: int, jitter: float, p_switch: float, tilt_source: str, use_updates: bool
 ) -> None:
     calib, t, rate, tilt, still, _a = _random_case(seed, n, jitter, p_switch)

@@ -50,9 +50,8 @@ def _read(args: argparse.Namespace, path: str | Path | None = None) -> Any:
 
 def _cmd_run(args: argparse.Namespace, out: TextIO) -> int:
     from imunav.pipeline import navigate
-    from imunav.summary import format_summary, run_summary
-
     from imunav.presets import get_preset
+    from imunav.summary import format_summary, run_summary
 
     log = _read(args)
     traj = navigate(log, args.method, get_preset(args.preset), static=args.static, causal=args.causal)

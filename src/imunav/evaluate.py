@@ -682,10 +682,10 @@ def plot_errors(report: EvaluationReport, path: str | Path) -> Path:
     Path
         The file written.
     """
-    import matplotlib  # noqa: PLC0415 - optional heavy import, only when plotting
+    import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # noqa: PLC0415
+    import matplotlib.pyplot as plt
 
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)

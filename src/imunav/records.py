@@ -49,7 +49,8 @@ def as_time_series(name: str, value: ArrayLike, *, strictly_increasing: bool = T
         if not np.all(steps > 0):
             k = int(np.argmax(steps <= 0)) + 1
             raise RecordError(
-                f"{name} must be strictly increasing: sample {k} has t={float(arr[k])} after t={float(arr[k - 1])}"
+                f"{name} must be strictly increasing: sample {k} has t={float(arr[k])}"
+                f" after t={float(arr[k - 1])}"
             )
     return _frozen(arr)
 

@@ -171,7 +171,7 @@ def _report_metrics(rep: EvaluationReport) -> dict[str, Any]:
 
 
 def _navigate(log: ImuLog, method: str, **kw: Any) -> Trajectory:
-    from imunav.pipeline import navigate  # noqa: PLC0415 - keeps `import imunav.suite` light
+    from imunav.pipeline import navigate
 
     return navigate(log, method, **kw)
 
@@ -240,13 +240,13 @@ def _guarded(
 
 
 def _read(path: Path, **kw: Any) -> ImuLog:
-    from imunav.readers import read  # noqa: PLC0415 - readers import optional heavy deps lazily
+    from imunav.readers import read
 
     return read(path, **kw)
 
 
 def _read_truth(path: Path) -> GroundTruth:
-    from imunav.readers import read_truth  # noqa: PLC0415
+    from imunav.readers import read_truth
 
     truth: GroundTruth = read_truth(path)
     return truth
@@ -284,8 +284,8 @@ def _euroc_v101(ctx: _Ctx) -> Iterator[SuiteRow]:
 
 def _documented_static(log: ImuLog, seconds: float) -> dict[str, Any]:
     """Fallback when the automatic static-period search refuses: the period SOURCES.md documents."""
-    from imunav.calibrate import StaticSettings  # noqa: PLC0415
-    from imunav.pipeline import NavSettings  # noqa: PLC0415
+    from imunav.calibrate import StaticSettings
+    from imunav.pipeline import NavSettings
 
     t0 = float(log.t_s[0])
     limits = StaticSettings(max_gyro_std_radps=EUROC_GYRO_STD_RADPS, max_accel_std_mps2=EUROC_ACCEL_STD_MPS2)
@@ -326,7 +326,7 @@ def _px4_attitude_truth(path: Path) -> GroundTruth:
     about x, mapping NED to NWU and FRD to FLU) our ``rot_wb = D R_ned_frd D``. Position is set to 0
     (the log is on a bench; EKF2's horizontal position is invalid without GPS).
     """
-    from pyulog import ULog  # noqa: PLC0415 - optional heavy import
+    from pyulog import ULog
 
     ulog = ULog(str(path), ["vehicle_attitude"])
     data = next(d for d in ulog.data_list if d.name == "vehicle_attitude").data
@@ -415,8 +415,8 @@ def _xio(ctx: _Ctx) -> Iterator[SuiteRow]:
 
 
 def _ansfl_nav_kw(log: ImuLog) -> dict[str, Any]:
-    from imunav.calibrate import StaticSettings  # noqa: PLC0415
-    from imunav.pipeline import NavSettings  # noqa: PLC0415
+    from imunav.calibrate import StaticSettings
+    from imunav.pipeline import NavSettings
 
     relaxed = StaticSettings(
         max_gyro_std_radps=math.inf, max_accel_std_mps2=math.inf, gravity_range_mps2=(5.0, 15.0)
@@ -476,7 +476,7 @@ def _ansfl(ctx: _Ctx) -> Iterator[SuiteRow]:
 
 def _odometry_truth(path: Path, topic: str) -> GroundTruth:
     """Wheel odometry (``nav_msgs/Odometry`` pose, header stamps) as a rough reference."""
-    from rosbags.highlevel import AnyReader  # noqa: PLC0415 - optional heavy import
+    from rosbags.highlevel import AnyReader
 
     t: list[float] = []
     pos: list[list[float]] = []

@@ -42,7 +42,7 @@ def _wrap(a: float) -> float:
 
 
 @kernel
-def _euler_rates(  # noqa: PLR0917
+def _euler_rates(
     sr: float, cr: float, sp: float, cp: float, p: float, q: float, r: float
 ) -> tuple[float, float, float]:
     """Body rates -> (roll, pitch, yaw) rates for rot_wb = Rz Ry Rx (see frames.body_rates_to_euler_rates).
@@ -54,7 +54,7 @@ def _euler_rates(  # noqa: PLR0917
 
 
 @kernel
-def gyro_step(  # noqa: PLR0917
+def gyro_step(
     state: NDArray[np.float64],
     t: float,
     p: float,
@@ -146,7 +146,7 @@ def gyro_step(  # noqa: PLR0917
 
 
 @kernel
-def gyro_kf_kernel(  # noqa: PLR0917
+def gyro_kf_kernel(
     t_s: NDArray[np.float64],
     rate_b: NDArray[np.float64],
     tilt_meas: NDArray[np.float64],
@@ -190,7 +190,7 @@ def gyro_kf_kernel(  # noqa: PLR0917
 
 
 @kernel
-def _update3(state: NDArray[np.float64], x0: int, p0: int, j: int, z: float, r: float) -> None:  # noqa: PLR0917
+def _update3(state: NDArray[np.float64], x0: int, p0: int, j: int, z: float, r: float) -> None:
     """Scalar measurement of state component j in {0, 1} (H = e_j) of a 3-state filter, in place.
 
     P is stored as its upper triangle (00, 01, 02, 11, 12, 22) at ``p0``; the state components
@@ -223,7 +223,7 @@ def _update3(state: NDArray[np.float64], x0: int, p0: int, j: int, z: float, r: 
 
 
 @kernel
-def accel_step(  # noqa: PLR0917
+def accel_step(
     state: NDArray[np.float64],
     t: float,
     u0: float,
@@ -291,7 +291,7 @@ def accel_step(  # noqa: PLR0917
 
 
 @kernel
-def accel_kf_kernel(  # noqa: PLR0917
+def accel_kf_kernel(
     t_s: NDArray[np.float64],
     accel_w: NDArray[np.float64],
     stationary: NDArray[np.bool_],
