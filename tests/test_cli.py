@@ -138,3 +138,18 @@ def test_truncated_last_line_warns_and_goes_on(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stderr
     assert "imunav: warning:" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_demo_runs_on_the_embedded_data(tmp_path: Path) -> None:
+    proc = run("demo", "-o", tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "sample_evaluation.md").is_file()
+    assert (tmp_path / "xio_short_walk.md").is_file()
+    assert (tmp_path / "reproduce" / "report.html").is_file()
+    assert len(list((tmp_path / "sample_quad_legs" / "kf-zvc" / "figures").glob("*.png"))) == 5
+    # the table is computed: kf-zvc's end error on the simulated flight is far below raw's
+    rows = {
+        r.split("|")[1].strip(): r for r in (tmp_path / "sample_evaluation.md").read_text().splitlines()[4:]
+    }
+    end = {name: float(rows[name].split("|")[2]) for name in ("raw", "kf-zvc")}
+    assert end["kf-zvc"] < 0.1 * end["raw"]

@@ -437,3 +437,21 @@ def test_real_ansfl_all_imu_files() -> None:
         assert log.rate_hz == pytest.approx(120.0, rel=1e-3)
         # in flight with rotor vibration (std of |a| about 3 m/s^2), so |a| is biased up from g
         assert np.median(np.linalg.norm(log.accel_b_mps2, axis=1)) == pytest.approx(9.8, abs=2.0)
+
+
+def test_gzip_compressed_csv_reads_the_same_and_a_cut_one_is_one_line(tmp_path: Path) -> None:
+    import gzip
+
+    plain = DATA / "xio_short_walk_12-16s.csv"
+    packed = tmp_path / "walk.csv.gz"
+    packed.write_bytes(gzip.compress(plain.read_bytes()))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ImuNavWarning)  # the excerpt's repeated rows, as in the original
+        a, b = read(plain), read(packed)
+    np.testing.assert_array_equal(a.t_s, b.t_s)
+    np.testing.assert_array_equal(a.gyro_b_radps, b.gyro_b_radps)
+    np.testing.assert_array_equal(a.accel_b_mps2, b.accel_b_mps2)
+    cut = tmp_path / "cut.csv.gz"
+    cut.write_bytes(packed.read_bytes()[:300])
+    with pytest.raises(ReaderError, match=r"cut\.csv\.gz: not a readable gzip file"):
+        read(cut)

@@ -3,7 +3,8 @@
 1. The embedded simulated quadrotor flight (three legs with stops, MEMS errors, seed fixed; made
    by ``imunav simulate``, see ``data/README.md``): every method, trajectories, figures, and an
    evaluation against its ground truth, side by side.
-2. The embedded real excerpt (when shipped): kf-zvc run and summary.
+2. A real recording: x-io's foot-mounted walk (MIT, ``data/xio_short_walk.csv.gz``), a ~25 m loop
+   that ends where it started: loop-closure error of each method, beside the authors' 82 mm.
 3. The paper's experiments reproduced on simulated data (few seeds, for speed).
 """
 
@@ -13,9 +14,14 @@ from importlib import resources
 from pathlib import Path
 from typing import TextIO
 
+import numpy as np
+
 from imunav.methods import METHODS
 
 SAMPLE = "sample_quad_legs"
+WALK = "xio_short_walk.csv.gz"
+#: End-point error of the x-io Gait-Tracking authors' own method on this walk, m (their README).
+WALK_PUBLISHED_M = 0.082
 
 
 def sample_path(name: str = SAMPLE) -> Path:
@@ -27,6 +33,48 @@ def _table(rows: list[list[str]], header: list[str]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
     return "\n".join(lines)
+
+
+def _walk(out_dir: Path, out: TextIO) -> None:
+    """The real foot-mounted walk: loop-closure error of every method (preset ``foot`` for kf-zvc)."""
+    import warnings
+
+    from imunav.errors import ImuNavWarning
+    from imunav.pipeline import navigate
+    from imunav.presets import get_preset
+    from imunav.readers import read
+    from imunav.report.plots import plot_run
+    from imunav.writers import write
+
+    path = sample_path("") / WALK
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ImuNavWarning)
+        log = read(path)
+    print(f"\n== real recording: {WALK} (x-io Gait-Tracking, MIT; foot-mounted, loop of ~25 m)", file=out)
+    for w in caught:
+        print(f"reader     {w.message}", file=out)
+    wdir = out_dir / "xio_short_walk"
+    wdir.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for name in METHODS:
+        traj = navigate(log, name, get_preset("foot"))
+        write(traj, wdir / f"{name}.tum")
+        if name == "kf-zvc":
+            plot_run(log, traj, wdir / "figures")
+        rows.append(
+            [
+                name,
+                f"{float(np.linalg.norm(traj.pos_w_m[-1] - traj.pos_w_m[0])):.3f}",
+                f"{traj.path_length_m:.1f}",
+            ]
+        )
+    rows.append(["x-io (published)", f"{WALK_PUBLISHED_M:.3f}", "-"])
+    table = _table(rows, ["method", "loop-closure error [m]", "path [m]"])
+    (out_dir / "xio_short_walk.md").write_text(
+        f"# x-io short walk: loop closure\n\n{table}\n", encoding="utf-8"
+    )
+    print("\n" + table + "\n", file=out)
+    print(f"wrote      {wdir} and {out_dir / 'xio_short_walk.md'}", file=out)
 
 
 def run_demo(out_dir: Path, out: TextIO, *, reproduce_seeds: int = 10) -> int:
@@ -81,10 +129,9 @@ def run_demo(out_dir: Path, out: TextIO, *, reproduce_seeds: int = 10) -> int:
         file=out,
     )
 
-    try:
-        from imunav.report.reproduce import reproduce
-    except ImportError:  # pragma: no cover - shipped with the package
-        return 0
+    _walk(out_dir, out)
+    from imunav.report.reproduce import reproduce
+
     print(f"\n== the paper's experiments, reproduced on simulated data ({reproduce_seeds} seeds)", file=out)
     result = reproduce(out_dir / "reproduce", seeds=reproduce_seeds, progress=False)
     print(f"wrote      {result.report_md} and {result.report_html}", file=out)

@@ -2,9 +2,11 @@
 
 ``quad`` is the paper's setting (a quadrotor at rest for whole periods; Alg. 1 window n = 30
 samples at 100 Hz). ``foot`` is for a foot-mounted IMU, at rest only during each stance
-(0.2-0.5 s) and with impacts: a short window, short runs and looser thresholds. Chosen on the
-x-io Gait-Tracking walks (``../shared/data``): loop closure 0.65 m / 1.2 m (short / long walk)
-against 3.4 m / 109 m with ``quad`` (``make eval-real``).
+(0.2-0.5 s) and with impacts: a short window, short runs and looser thresholds, and no
+accelerometer bias from poses (stances are short and shaken by the impacts; on the short walk it
+estimated an implausible 0.35 m/s^2). Chosen on the x-io Gait-Tracking walks (``../shared/data``):
+loop closure 0.93 m / 0.86 m (short / long walk) against 3.4 m / 109 m with ``quad``; the
+authors' own method reaches 0.082 m / 0.421 m.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from dataclasses import replace
 from imunav.errors import SettingsError
 from imunav.pipeline import NavSettings
 from imunav.stationary import StationarySettings
+from imunav.zvc import ZvcSettings
 
 PRESETS: dict[str, NavSettings] = {
     "quad": NavSettings(),
@@ -27,6 +30,7 @@ PRESETS: dict[str, NavSettings] = {
             gyro_floor_radps=0.2,
             accel_floor_mps2=1.0,
         ),
+        zvc=ZvcSettings(pose_accel_bias=False),
     ),
 }
 

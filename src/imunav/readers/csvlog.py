@@ -9,7 +9,9 @@ raises too. The body frame is taken as is (the file's sensor axes are imunav's b
 
 from __future__ import annotations
 
+import gzip
 import re
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final
@@ -228,6 +230,17 @@ def is_euroc_header(names: list[str]) -> bool:
     return len(names) >= 7 and names[0].startswith("timestamp") and names[1].startswith("w_RS_S_x")
 
 
+#: First bytes of a gzip stream: a compressed csv (``log.csv.gz``) is read the same way.
+GZIP_MAGIC = b"\x1f\x8b"
+
+
+def _gunzip(data: bytes, source: Path) -> bytes:
+    try:
+        return gzip.decompress(data)
+    except (OSError, EOFError, zlib.error) as err:
+        raise ReaderError(f"{source}: not a readable gzip file ({err})") from err
+
+
 def read_csv(
     path: str | Path,
     *,
@@ -271,6 +284,8 @@ def read_csv(
         data = source.read_bytes()
     except OSError as err:
         raise ReaderError(f"{source}: cannot read ({err.strerror or err})") from err
+    if data[:2] == GZIP_MAGIC:
+        data = _gunzip(data, source)
     header = read_header(data, source)
     cmap = map_columns(header.names, source)
     layout = detect_layout(header.names)
