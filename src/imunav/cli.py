@@ -123,8 +123,8 @@ def _cmd_evaluate(args: argparse.Namespace, out: TextIO) -> int:
 
         out_dir = Path(args.output or "out/eval-real")
         result = run_suite(Path(args.suite), out_dir)
-        print(result.to_markdown() if hasattr(result, "to_markdown") else result, file=out)
-        print(f"wrote      {out_dir}", file=out)
+        print(result.markdown_path.read_text(encoding="utf-8"), file=out)
+        print(f"wrote      {result.markdown_path} and {result.json_path}", file=out)
         return 0
     if not args.input or not args.truth:
         raise SettingsError("give TRAJ (or an IMU log) and --truth GT, or --suite DATA_DIR")
