@@ -45,10 +45,6 @@ XIO_PUBLISHED_M: dict[str, float] = {"short_walk": 0.082, "long_walk": 0.421}
 XIO_WALK_M: dict[str, float] = {"short_walk": 25.0, "long_walk": 60.0}
 #: EuRoC: documented static period at the start (SOURCES.md: 0-3.5 s), used when the search refuses, s.
 EUROC_STATIC_S = 3.0
-#: Rotor vibration on the ground makes the EuRoC gyro std ~0.06 rad/s at rest (default limit 0.05).
-EUROC_GYRO_STD_RADPS = 0.1
-#: ... and the per-axis accelerometer std ~0.7 m/s^2 (default limit 0.6).
-EUROC_ACCEL_STD_MPS2 = 1.0
 #: ANSFL flights have no static period: calibrate on the first second, quietness checks off.
 ANSFL_STATIC_S = 1.0
 
@@ -262,61 +258,57 @@ def _evaluated(
     return work
 
 
-def _euroc_v101(ctx: _Ctx) -> Iterator[SuiteRow]:
-    name, folder = "euroc_V1_01", ctx.data_dir / "euroc_V1_01_easy"
-    imu, gt = folder / "imu0_data.csv", folder / "groundtruth_20hz_tum.txt"
+def _euroc(ctx: _Ctx, name: str, imu: Path, gt: Path, truth_note: str, notes: str) -> Iterator[SuiteRow]:
     base = SuiteRow(
         dataset=name,
         group=name,
         method="",
         status="ok",
         imu_file=_rel(ctx, imu),
-        truth=f"Vicon pose of the IMU, 20 Hz ({gt.name})",
+        truth=f"{truth_note} ({gt.name})",
         alignment="origin-yaw",
-        notes="quadrotor, 145.6 s, ~58 m path; static 0-3.5 s, landed 143.5-145.6 s",
+        notes=notes,
     )
     if not imu.is_file() or not gt.is_file():
         yield from _skip(name, name, ctx.methods, f"missing {imu} or {gt}")
         return
     log, truth = _read(imu), _read_truth(gt)
+    if "state_groundtruth" in gt.name and truth.gyro_bias_b_radps is None:
+        base = replace(base, notes=base.notes + "; the truth reader returned no b_w columns")
     yield from _per_method(ctx, base, log, _evaluated(truth), **_documented_static(log, EUROC_STATIC_S))
+
+
+def _euroc_v101(ctx: _Ctx) -> Iterator[SuiteRow]:
+    folder = ctx.data_dir / "euroc_V1_01_easy"
+    yield from _euroc(
+        ctx,
+        "euroc_V1_01",
+        folder / "imu0_data.csv",
+        folder / "groundtruth_20hz_tum.txt",
+        "Vicon pose of the IMU, 20 Hz",
+        "quadrotor, 145.6 s, ~58 m path; static 0-3.5 s, landed 143.5-145.6 s",
+    )
 
 
 def _documented_static(log: ImuLog, seconds: float) -> dict[str, Any]:
     """Fallback when the automatic static-period search refuses: the period SOURCES.md documents."""
-    from imunav.calibrate import StaticSettings
-    from imunav.pipeline import NavSettings
-
     t0 = float(log.t_s[0])
-    limits = StaticSettings(max_gyro_std_radps=EUROC_GYRO_STD_RADPS, max_accel_std_mps2=EUROC_ACCEL_STD_MPS2)
     return {
-        "fallback_kw": {"static": (t0, t0 + seconds), "settings": NavSettings(static=limits)},
-        "fallback_note": f"calibrated on the documented static period 0-{seconds:g} s (quietness limits "
-        f"raised to {EUROC_GYRO_STD_RADPS:g} rad/s, {EUROC_ACCEL_STD_MPS2:g} m/s^2: rotor vibration "
-        "on the ground)",
+        "fallback_kw": {"static": (t0, t0 + seconds)},
+        "fallback_note": f"calibrated on the documented static period 0-{seconds:g} s",
     }
 
 
 def _euroc_v102(ctx: _Ctx) -> Iterator[SuiteRow]:
-    name, folder = "euroc_V1_02", ctx.data_dir / "euroc_V1_02_medium"
-    imu, gt = folder / "imu0_data_first40s.csv", folder / "state_groundtruth_estimate0_data.csv"
-    base = SuiteRow(
-        dataset=name,
-        group=name,
-        method="",
-        status="ok",
-        imu_file=_rel(ctx, imu),
-        truth=f"EuRoC state ground truth with true gyro biases b_w ({gt.name})",
-        alignment="origin-yaw",
-        notes="first 40 s of V1_02_medium; truth starts 1 s after the IMU; static 0-3.5 s",
+    folder = ctx.data_dir / "euroc_V1_02_medium"
+    yield from _euroc(
+        ctx,
+        "euroc_V1_02",
+        folder / "imu0_data_first40s.csv",
+        folder / "state_groundtruth_estimate0_data.csv",
+        "EuRoC state ground truth with true gyro biases b_w",
+        "first 40 s of V1_02_medium; truth starts 1 s after the IMU; static 0-3.5 s",
     )
-    if not imu.is_file() or not gt.is_file():
-        yield from _skip(name, name, ctx.methods, f"missing {imu} or {gt}")
-        return
-    log, truth = _read(imu), _read_truth(gt)
-    if truth.gyro_bias_b_radps is None:
-        base = replace(base, notes=base.notes + "; the truth reader returned no b_w columns")
-    yield from _per_method(ctx, base, log, _evaluated(truth), **_documented_static(log, EUROC_STATIC_S))
 
 
 def _px4_attitude_truth(path: Path) -> GroundTruth:
