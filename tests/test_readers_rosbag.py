@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sqlite3
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -64,11 +66,15 @@ def write_bag(
     data: dict[str, Any],
     *,
     topics: tuple[str, ...] = ("/imu",),
-    frame_id: str = "imu_link",
+    frame_id: str | list[str] = "imu_link",
     zero_stamps: bool = False,
     extra_string_topic: bool = False,
+    order: np.ndarray | None = None,
 ) -> Path:
-    """A bag with real sensor_msgs/Imu messages on ``topics`` written by rosbags' own writers."""
+    """A bag with real sensor_msgs/Imu messages on ``topics`` written by rosbags' own writers.
+
+    ``frame_id`` may be one per message; ``order`` is the order the messages are written in.
+    """
     n = data["stamp_ns"].size
     if kind == "ros1":
         store = get_typestore(Stores.ROS1_NOETIC)
@@ -89,9 +95,10 @@ def write_bag(
                 int(data["stamp_ns"][0]),
                 serialize(store.types["std_msgs/msg/String"](data="hi"), "std_msgs/msg/String"),
             )
-        for k in range(n):
+        for k in range(n) if order is None else order.tolist():
             stamp = 0 if zero_stamps else int(data["stamp_ns"][k])
-            msg = _imu_msg(store, stamp, data["gyro"][k], data["accel"][k], frame_id=frame_id, seq=k)
+            frame = frame_id if isinstance(frame_id, str) else frame_id[k]
+            msg = _imu_msg(store, stamp, data["gyro"][k], data["accel"][k], frame_id=frame, seq=k)
             raw = serialize(msg, IMU)
             for conn in conns:
                 writer.write(conn, int(data["stamp_ns"][k]) + 1000, raw)  # record time 1 us after the stamp
@@ -114,7 +121,7 @@ def test_roundtrip(tmp_path: Path, kind: str, frame_id: str) -> None:
     assert log.meta["topic"] == "/imu"
     assert log.meta["frame_id"] == frame_id
     assert log.meta["time_source"] == "header"
-    assert log.meta["decoder"] == "raw-offsets"
+    assert log.meta["decoder"] == ("sqlite-direct" if kind == "sqlite3" else "raw-offsets")
     assert log.meta["format"] == ("rosbag1" if kind == "ros1" else "rosbag2")
 
 
@@ -128,6 +135,94 @@ def test_fast_and_deserializer_agree(tmp_path: Path, kind: str) -> None:
     np.testing.assert_array_equal(fast.gyro_b_radps, slow.gyro_b_radps)
     np.testing.assert_array_equal(fast.accel_b_mps2, slow.accel_b_mps2)
     assert fast.meta["frame_id"] == slow.meta["frame_id"] == "odd"
+
+
+def _assert_same_log(a: Any, b: Any) -> None:
+    np.testing.assert_array_equal(a.t_s, b.t_s)
+    np.testing.assert_array_equal(a.gyro_b_radps, b.gyro_b_radps)
+    np.testing.assert_array_equal(a.accel_b_mps2, b.accel_b_mps2)
+    assert {k: v for k, v in a.meta.items() if k != "decoder"} == {
+        k: v for k, v in b.meta.items() if k != "decoder"
+    }
+
+
+def _db3(path: Path) -> Path:
+    return next(path.glob("*.db3"))
+
+
+@pytest.mark.parametrize(
+    "case", ["imu_link", "", "a_longer_frame", "two-topics", "zero-stamps", "db3-file", "shuffled"]
+)
+def test_sqlite_direct_and_rosbags_paths_agree(tmp_path: Path, case: str) -> None:
+    """The direct read of the .db3 file gives exactly the log rosbags' message iterator gives."""
+    data = samples(seed=7)
+    kw: dict[str, Any] = {}
+    if case in {"imu_link", "", "a_longer_frame"}:
+        kw["frame_id"] = case
+    elif case == "two-topics":
+        kw.update(topics=("/imu/a", "/imu/b"), extra_string_topic=True)
+    elif case == "zero-stamps":
+        kw["zero_stamps"] = True
+    elif case == "shuffled":  # rows not in time order: both paths order by record time
+        kw["order"] = np.random.default_rng(3).permutation(data["stamp_ns"].size)
+    path = write_bag(tmp_path, "sqlite3", data, **kw)
+    if case == "db3-file":
+        path = _db3(path)
+    topic = "/imu/b" if case == "two-topics" else None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ImuNavWarning)  # the zero-stamps case warns on both paths
+        direct = read_rosbag(path, topic=topic)
+        iterated = read_rosbag(path, topic=topic, direct=False)
+    assert direct.meta["decoder"] == "sqlite-direct"
+    assert iterated.meta["decoder"] == "raw-offsets"
+    _assert_same_log(direct, iterated)
+    np.testing.assert_array_equal(direct.gyro_b_radps, data["gyro"])
+
+
+def test_sqlite_direct_deep_tree_small_pages(tmp_path: Path) -> None:
+    """512-byte pages: a 3-level table B-tree (interior pages of interior pages) read the same."""
+    path = write_bag(tmp_path, "sqlite3", samples(n=3000, seed=9))
+    con = sqlite3.connect(_db3(path))
+    con.execute("PRAGMA page_size = 512")
+    con.execute("VACUUM")
+    assert con.execute("PRAGMA page_size").fetchone() == (512,)
+    con.close()
+    direct = read_rosbag(path)
+    assert direct.meta["decoder"] == "sqlite-direct"
+    _assert_same_log(direct, read_rosbag(path, direct=False))
+
+
+@pytest.mark.parametrize("case", ["frame-lengths-differ", "frames-differ", "overflow-pages"])
+def test_sqlite_unusual_bags_fall_back_to_rosbags(tmp_path: Path, case: str) -> None:
+    n = 200
+    frames: str | list[str] = "x" * 400 if case == "overflow-pages" else "imu"
+    if case == "frame-lengths-differ":
+        frames = ["a" if k % 2 else "bb" for k in range(n)]
+    elif case == "frames-differ":
+        frames = ["ab" if k % 2 else "cd" for k in range(n)]
+    path = write_bag(tmp_path, "sqlite3", samples(n=n), frame_id=frames)
+    if case == "overflow-pages":  # a 716-byte message does not fit a 512-byte page
+        con = sqlite3.connect(_db3(path))
+        con.execute("PRAGMA page_size = 512")
+        con.execute("VACUUM")
+        con.close()
+    log = read_rosbag(path)
+    assert log.meta["decoder"] != "sqlite-direct"  # same-size messages of two frame_id lengths: rosbags
+    _assert_same_log(log, read_rosbag(path, direct=False))
+
+
+def test_sqlite_damaged_page_is_one_line_error(tmp_path: Path) -> None:
+    path = write_bag(tmp_path, "sqlite3", samples(n=2000))
+    db = _db3(path)
+    raw = bytearray(db.read_bytes())
+    page = len(raw) // 4096 // 2 * 4096  # a page in the middle of the messages table
+    raw[page : page + 4096] = b"\xff" * 4096
+    db.write_bytes(bytes(raw))
+    with pytest.raises(ReaderError) as info:
+        read(path)
+    msg = str(info.value)
+    assert "\n" not in msg
+    assert str(path) in msg
 
 
 @pytest.mark.parametrize("kind", ["sqlite3", "mcap"])
