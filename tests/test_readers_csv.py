@@ -255,6 +255,19 @@ def test_fast_scanner_agrees_with_float() -> None:
     np.testing.assert_array_equal(fast.lines, slow.lines)
 
 
+def test_fast_scanner_grows_its_output_past_the_first_lines_estimate() -> None:
+    """Long lines first, short ones after: more rows than the first 64 kB suggest, read the same."""
+    long = [f"{k},{0.1 + k:.25f},{-0.2:.25f},7,# {'x' * 300}" for k in range(400)]
+    rows = long + [f"{k},1,2,3," for k in range(400, 40_000)]
+    data = ("t,a,b,c,note\n" + "\n".join(rows) + "\n").encode()
+    kw = {"ncols": 5, "wanted": [0, 1, 2, 3], "names": ["t", "a", "b", "c", "note"], "delim": ","}
+    fast = parse_table(data, data.index(b"\n") + 1, 2, source="x", **kw)  # type: ignore[arg-type]
+    slow = parse_table(data, data.index(b"\n") + 1, 2, source="x", fast=False, **kw)  # type: ignore[arg-type]
+    assert fast.values.shape == (40_000, 4)
+    np.testing.assert_array_equal(fast.values, slow.values)
+    np.testing.assert_array_equal(fast.lines, slow.lines)
+
+
 def test_fast_and_reference_readers_agree_on_fixture() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ImuNavWarning)  # the 23 repeated rows, tested below

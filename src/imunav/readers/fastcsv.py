@@ -19,11 +19,14 @@ tests/test_readers_csv.py.
 Measured on a 3.6 M-row EuRoC csv (502 MB, 17-digit values) on a shared 2-core VM:
 ``np.loadtxt`` 5.3 s, ``np.fromstring(sep=",")`` 6.2 s, this scanner 1.2 s of compute per core;
 ``read()`` end to end 2.4-2.8 s (file read 0.27 s, the rest is page faults of the fresh arrays).
+Since then: a large file is memory-mapped, not read (csvlog), and the output is sized from the
+first 64 kB and grown when short instead of counting the lines first (two passes of 0.12 s):
+1.5-1.9 s end to end on an idle machine.
 """
 
 from __future__ import annotations
 
-import itertools
+import mmap
 import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -33,6 +36,9 @@ from numpy.typing import NDArray
 
 from imunav._numba import kernel
 from imunav.errors import ReaderError
+
+#: A file's bytes: read, or a read-only memory map of a large file.
+Data = bytes | mmap.mmap
 
 # Exact doubles 10**k for k = 0..308 (float(10**k) is correctly rounded).
 _POW10 = np.array([float(10**k) for k in range(309)], dtype=np.float64)
@@ -108,7 +114,10 @@ def _scan(
     out_line: NDArray[np.int64],
     pow10: NDArray[np.float64],
 ) -> tuple[int, int, int]:
-    """Parse lines in ``buf[pos:end]``; return (rows, offset of the first bad line or -1, its line no)."""
+    """Parse lines in ``buf[pos:end]``: (rows, offset of the first bad line or -1, its line no).
+
+    When ``out`` is full before ``end`` the offset is ``-2 - (offset of the next line)``.
+    """
     n = end
     ncols = col_slot.size
     ws = delim == _SPACE
@@ -130,7 +139,7 @@ def _scan(
             line_no += 1
             continue
         if row >= out.shape[0]:
-            return row, line_start, line_no
+            return row, -2 - line_start, line_no  # full: the caller grows ``out`` and resumes here
         ok = True
         for c in range(ncols):
             while p < n and (buf[p] == _SPACE or (buf[p] == _TAB and delim != _TAB)):
@@ -238,7 +247,7 @@ class Table:
 
 
 def parse_table(
-    data: bytes,
+    data: Data,
     start: int,
     first_line: int,
     *,
@@ -253,7 +262,7 @@ def parse_table(
 
     Parameters
     ----------
-    data : bytes
+    data : bytes or mmap
         The whole file.
     start : int
         Byte offset where the body starts (after the header line).
@@ -283,17 +292,29 @@ def parse_table(
         slots[c] = j
     buf = np.frombuffer(data, dtype=np.uint8)
     bounds = _chunk_bounds(data, start)
-    lines0 = [first_line]
-    for a, b in itertools.pairwise(bounds[:-1]):
-        lines0.append(lines0[-1] + data.count(b"\n", a, b))
+    # rows per byte from the first lines, so no pass is spent counting lines (grown if short)
+    sample = bytes(data[start : start + 65536])
+    per_byte = (sample.count(b"\n") + 1) / max(len(sample), 1)
 
-    def run(i: int) -> tuple[NDArray[np.float64], NDArray[np.int64], int, int]:
+    def run(i: int) -> tuple[NDArray[np.float64], NDArray[np.int64], int, int, int]:
         a, b = bounds[i], bounds[i + 1]
-        nmax = data.count(b"\n", a, b) + 1
+        nmax = int((b - a) * per_byte * 1.05) + 64
         out = np.empty((nmax, k), dtype=np.float64)
         out_line = np.empty(nmax, dtype=np.int64)
-        nrows, bad_at, bad_line = _scan(buf, a, b, lines0[i], ord(delim), slots, out, out_line, _POW10)
-        return out[:nrows], out_line[:nrows], bad_at, bad_line
+        nrows, pos, line = 0, a, 0  # line numbers relative to the chunk start, fixed up below
+        while True:
+            got, bad_at, line = _scan(
+                buf, pos, b, line, ord(delim), slots, out[nrows:], out_line[nrows:], _POW10
+            )
+            nrows += got
+            if bad_at > -2:
+                return out[:nrows], out_line[:nrows], bad_at, line, a
+            pos = -2 - bad_at
+            grown = np.empty((2 * out.shape[0], k), dtype=np.float64)
+            grown[:nrows] = out[:nrows]
+            lines = np.empty(2 * out.shape[0], dtype=np.int64)
+            lines[:nrows] = out_line[:nrows]
+            out, out_line = grown, lines
 
     nchunks = len(bounds) - 1
     if nchunks == 1:
@@ -304,23 +325,31 @@ def parse_table(
     values: list[NDArray[np.float64]] = []
     line_nos: list[NDArray[np.int64]] = []
     notes: list[str] = []
-    for vals, lns, bad_at, bad_line in parts:
+    line0 = first_line
+    for vals, lns, bad_at, bad_line, _ in parts:
         values.append(vals)
-        line_nos.append(lns)
+        line_nos.append(np.add(lns, line0, out=lns))
         if bad_at >= 0:  # the reference path takes over from the first line the scanner refused
             tail = parse_slow(
-                data[bad_at:], bad_line, ncols=ncols, wanted=wanted, names=names, delim=delim, source=source
+                data[bad_at:],
+                line0 + bad_line,
+                ncols=ncols,
+                wanted=wanted,
+                names=names,
+                delim=delim,
+                source=source,
             )
             values.append(tail.values)
             line_nos.append(tail.lines)
             notes = tail.warnings
             break
+        line0 += bad_line  # the chunk's line count: the next chunk starts there
     if len(values) == 1:
         return Table(values[0], line_nos[0], notes)
     return Table(np.concatenate(values), np.concatenate(line_nos), notes)
 
 
-def _chunk_bounds(data: bytes, start: int) -> list[int]:
+def _chunk_bounds(data: Data, start: int) -> list[int]:
     """Split ``data[start:]`` at line ends into one chunk per core (chunks of at least 16 MB)."""
     size = len(data) - start
     n = max(1, min(os.cpu_count() or 1, 8, size // _MIN_CHUNK))
