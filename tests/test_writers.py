@@ -117,3 +117,19 @@ def test_tum_truth_needs_attitude(tmp_path: Path) -> None:
     truth = GroundTruth(np.arange(3.0), np.zeros((3, 3)))
     with pytest.raises(ValueError, match=r"has no quat_wxyz"):
         write_tum_truth(truth, tmp_path / "gt.tum")
+
+
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+def test_ros2_bag_round_trip(tmp_path: Path, storage: str) -> None:
+    from imunav.readers import read
+    from imunav.sim import simulate
+    from imunav.writers import write_ros2_bag
+
+    log, _truth = simulate("yaw-turn", seed=3)
+    part = log.slice(0, 120)
+    back = read(write_ros2_bag(part, tmp_path / f"bag_{storage}", storage=storage))
+    np.testing.assert_allclose(back.t_s, part.t_s, atol=5e-10)  # ns stamps
+    np.testing.assert_array_equal(back.gyro_b_radps, part.gyro_b_radps)
+    np.testing.assert_array_equal(back.accel_b_mps2, part.accel_b_mps2)
+    assert back.meta["topic"] == "/imu"
+    assert back.meta["frame_id"] == "imu_link"

@@ -1,6 +1,6 @@
 """Compile every numba kernel once, into the on-disk cache (``make setup`` runs it).
 
-``python -m imunav.warmup`` reads a small generated EuRoC file and navigates it with every
+``python -m imunav.warmup`` reads a small generated EuRoC file and ROS 2 bag, navigates with every
 method, offline and causal, and through the streaming navigator, so that the first real
 ``imunav run`` finds the machine code cached instead of compiling for several seconds.
 """
@@ -21,13 +21,14 @@ def warm_up() -> float:
     from imunav.readers import read
     from imunav.sim import simulate
     from imunav.streaming import Navigator
-    from imunav.writers import write_euroc_imu
+    from imunav.writers import write_euroc_imu, write_ros2_bag
 
     t0 = time.perf_counter()
     log, _truth = simulate("quad-translation", rate_hz=100.0, seed=0)
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "imu0.csv"
         write_euroc_imu(log, path)
+        read(write_ros2_bag(log.slice(0, 50), Path(tmp) / "bag"))  # the sqlite3 bag kernels
         log = read(path)
     for name in METHODS:
         navigate(log, name)

@@ -19,7 +19,15 @@ from imunav.frames import euler_to_quat_wxyz
 from imunav.readers.euroc import IMU_HEADER
 from imunav.records import GroundTruth, ImuLog, Trajectory
 
-__all__ = ["write", "write_csv", "write_euroc_imu", "write_summary", "write_tum", "write_tum_truth"]
+__all__ = [
+    "write",
+    "write_csv",
+    "write_euroc_imu",
+    "write_ros2_bag",
+    "write_summary",
+    "write_tum",
+    "write_tum_truth",
+]
 
 CSV_HEADER: Final = "t_s,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,roll_rad,pitch_rad,yaw_rad,stationary"
 
@@ -86,6 +94,54 @@ def write_euroc_imu(log: ImuLog, path: str | Path) -> Path:
     values = np.column_stack([log.gyro_b_radps, log.accel_b_mps2]).tolist()
     lines = [f"{s}," + ",".join(map(repr, row)) for s, row in zip(stamps, values, strict=True)]
     p.write_text(IMU_HEADER + "\n" + "\n".join(lines) + "\n", encoding="utf-8")
+    return p
+
+
+def write_ros2_bag(
+    log: ImuLog,
+    path: str | Path,
+    *,
+    topic: str = "/imu",
+    frame_id: str = "imu_link",
+    storage: str = "sqlite3",
+) -> Path:
+    """A ROS 2 bag folder of ``sensor_msgs/msg/Imu`` messages, written with rosbags' own writer.
+
+    Header stamps and record times are ``round(t_s * 1e9)`` ns; orientation is unknown (identity,
+    covariance -1 in element 0, as REP 145 asks for an IMU without orientation). One message is
+    serialised per sample (about 20 us each: fine for simulated logs, not for hours at 1 kHz).
+    ``storage`` is ``"sqlite3"`` or ``"mcap"``.
+    """
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    ty = store.types
+    plugin = {"sqlite3": StoragePlugin.SQLITE3, "mcap": StoragePlugin.MCAP}[storage]
+    unknown = np.zeros(9)
+    unknown[0] = -1.0
+    cov = np.zeros(9)
+    stamps = _seconds_to_ns(log.t_s)
+    p = Path(path)
+    with Writer(p, version=9, storage_plugin=plugin) as writer:
+        conn = writer.add_connection(topic, "sensor_msgs/msg/Imu", typestore=store)
+        for ns, w, a in zip(
+            stamps.tolist(), log.gyro_b_radps.tolist(), log.accel_b_mps2.tolist(), strict=True
+        ):
+            header = ty["std_msgs/msg/Header"](
+                stamp=ty["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9),
+                frame_id=frame_id,
+            )
+            msg = ty["sensor_msgs/msg/Imu"](
+                header=header,
+                orientation=ty["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+                orientation_covariance=unknown,
+                angular_velocity=ty["geometry_msgs/msg/Vector3"](x=w[0], y=w[1], z=w[2]),
+                angular_velocity_covariance=cov,
+                linear_acceleration=ty["geometry_msgs/msg/Vector3"](x=a[0], y=a[1], z=a[2]),
+                linear_acceleration_covariance=cov,
+            )
+            writer.write(conn, ns, store.serialize_cdr(msg, "sensor_msgs/msg/Imu"))
     return p
 
 
