@@ -319,3 +319,29 @@ def test_real_robot_localization_bag() -> None:
     slow = read_rosbag(path, fast=False)
     np.testing.assert_array_equal(log.gyro_b_radps, slow.gyro_b_radps)
     np.testing.assert_array_equal(log.t_s, slow.t_s)
+
+
+def test_sqlite_pending_write_ahead_log_falls_back_to_rosbags(tmp_path: Path) -> None:
+    """A bag whose last writes are still in its -wal file (recording not closed cleanly).
+
+    The direct walker reads the main file only, so it steps aside; rosbags opens bags read-only
+    and immutable, so it too reads the main file (all 300 messages), which is what we return.
+    """
+    import shutil
+
+    path = write_bag(tmp_path, "sqlite3", samples(n=300))
+    db = _db3(path)
+    con = sqlite3.connect(db)
+    con.execute("PRAGMA journal_mode=WAL")
+    con.execute("PRAGMA wal_autocheckpoint=0")
+    con.execute("DELETE FROM messages WHERE id > 250")
+    con.commit()
+    wal = db.with_name(db.name + "-wal")
+    shutil.copy(db, tmp_path / "pending-db")  # the main file still holds all 300 messages
+    shutil.copy(wal, tmp_path / "pending-wal")  # closing would checkpoint and remove it
+    con.close()
+    shutil.copy(tmp_path / "pending-db", db)
+    shutil.copy(tmp_path / "pending-wal", wal)
+    log = read_rosbag(path)
+    assert log.meta["decoder"] != "sqlite-direct"
+    _assert_same_log(log, read_rosbag(path, direct=False))

@@ -293,6 +293,9 @@ def _file_rows(path: Path, topic: str, imu_type: str) -> Rows | None:
 
     None when the file has no such topic; raises :class:`_Unsupported` for anything unusual.
     """
+    wal = path.with_name(path.name + "-wal")
+    if wal.is_file() and wal.stat().st_size > 0:
+        raise _Unsupported  # pages still in the write-ahead log (a recording not closed cleanly)
     con = _connect(path)
     try:
         tables = {
