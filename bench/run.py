@@ -86,7 +86,7 @@ def stages(log: ImuLog, repeat: int) -> dict[str, float]:
         fastpath.centre_mask_kernel(raw, w, 200, cal_hi, still)
 
     def bias_knots() -> None:
-        knots[:] = fastpath._bias_knots(t, g, still, 500)
+        knots[:] = fastpath.bias_knots(t, g, still, 500, w // 2)
 
     def filters() -> None:
         runs = fastpath.run_bounds(still)
