@@ -48,6 +48,7 @@ from imunav.kalman.kernels import (
     G_STARTED,
     GYRO_STATE_SIZE,
     accel_step,
+    fdiv,
     gyro_step,
 )
 from imunav.methods import Method
@@ -94,7 +95,7 @@ def state_size(window: int) -> int:
 # ---- scalar rotation helpers (paper eq. 1-3), tested against frames.py (scipy) --------------
 
 
-@kernel
+@kernel(inline="always")
 def rotate_euler(
     sr: float, cr: float, sp: float, cp: float, sy: float, cy: float, x0: float, x1: float, x2: float
 ) -> tuple[float, float, float]:
@@ -106,19 +107,22 @@ def rotate_euler(
     return cy * z0 - sy * y1, sy * z0 + cy * y1, z2
 
 
-@kernel
+_I6, _I12, _I20, _I30, _I42, _I56, _I72, _I90 = (1.0 / d for d in (6, 12, 20, 30, 42, 56, 72, 90))
+
+
+@kernel(inline="always")
 def rotate_rotvec(
     v0: float, v1: float, v2: float, x0: float, x1: float, x2: float
 ) -> tuple[float, float, float]:
     """``exp([v]x) @ x`` (Rodrigues), series-expanded for small angles (error < 1e-22 there)."""
     th2 = v0 * v0 + v1 * v1 + v2 * v2
-    if th2 < 1e-4:
-        a = 1.0 - th2 / 6.0 * (1.0 - th2 / 20.0 * (1.0 - th2 / 42.0 * (1.0 - th2 / 72.0)))
-        b = 0.5 * (1.0 - th2 / 12.0 * (1.0 - th2 / 30.0 * (1.0 - th2 / 56.0 * (1.0 - th2 / 90.0))))
+    if th2 < 1e-4:  # (multiplications by the reciprocals: a division costs ~4x a product)
+        a = 1.0 - th2 * _I6 * (1.0 - th2 * _I20 * (1.0 - th2 * _I42 * (1.0 - th2 * _I72)))
+        b = 0.5 * (1.0 - th2 * _I12 * (1.0 - th2 * _I30 * (1.0 - th2 * _I56 * (1.0 - th2 * _I90))))
     else:
         th = math.sqrt(th2)
-        a = math.sin(th) / th
-        b = (1.0 - math.cos(th)) / th2
+        a = fdiv(math.sin(th), th)
+        b = fdiv(1.0 - math.cos(th), th2)
     c0 = v1 * x2 - v2 * x1
     c1 = v2 * x0 - v0 * x2
     c2 = v0 * x1 - v1 * x0
@@ -158,7 +162,7 @@ def world_acceleration_kernel(
         out[k, 2] = w2 - gravity_mps2
 
 
-@kernel
+@kernel(inline="always")
 def level_roll_pitch(f0: float, f1: float, f2: float) -> tuple[float, float]:
     """Roll, pitch that make the specific force point up (frames.level_from_specific_force)."""
     return math.atan2(f1, f2), math.atan2(-f0, math.hypot(f1, f2))
@@ -167,7 +171,7 @@ def level_roll_pitch(f0: float, f1: float, f2: float) -> tuple[float, float]:
 # ---- the fused per-sample core ---------------------------------------------------------------
 
 
-@kernel
+@kernel(inline="always")
 def _nav_core(
     state: NDArray[np.float64],
     gs: NDArray[np.float64],
@@ -190,9 +194,8 @@ def _nav_core(
     ``state`` holding the gyro and accelerometer filter states.
     """
     started = gs[G_STARTED] > 0.0
-    yaw_prev = gs[G_ANGLE + 2]
     t_prev = gs[0]
-    sr, cr, sp, cp = gyro_step(
+    sr, cr, sp, cp, sy, cy = gyro_step(
         gs,
         t,
         p,
@@ -207,18 +210,19 @@ def _nav_core(
         state[P_RG + 1],
         state[P_RG + 2],
     )
+    # (read unconditionally: an array's last use on every path at one place lets numba prune
+    # the reference counting of the inlined arguments)
+    b0 = gs[G_BIAS]
+    b1 = gs[G_BIAS + 1]
+    b2 = gs[G_BIAS + 2]
+    e0 = gs[G_ANGLE]
+    e1 = gs[G_ANGLE + 1]
+    e2 = gs[G_ANGLE + 2]
     if started:
         # rot_wb(euler_{k-1}) * exp((rate_k - bias_k) dt_k / 2) (frames.midpoint_rotation)
         h = 0.5 * (t - t_prev)
-        f0, f1, f2 = rotate_rotvec(
-            h * (p - gs[G_BIAS]), h * (q - gs[G_BIAS + 1]), h * (r - gs[G_BIAS + 2]), f0, f1, f2
-        )
-        sy = math.sin(yaw_prev)
-        cy = math.cos(yaw_prev)
+        f0, f1, f2 = rotate_rotvec(h * (p - b0), h * (q - b1), h * (r - b2), f0, f1, f2)
     else:  # the first sample uses its own attitude
-        e0 = gs[G_ANGLE]
-        e1 = gs[G_ANGLE + 1]
-        e2 = gs[G_ANGLE + 2]
         sr, cr, sp, cp = math.sin(e0), math.cos(e0), math.sin(e1), math.cos(e1)
         sy, cy = math.sin(e2), math.cos(e2)
     # paper eq. (1), (3): a_w = rot_wb f_b - [0, 0, g]
@@ -241,17 +245,26 @@ def _nav_core(
 # ---- Alg. 1 detector on a ring buffer ----------------------------------------------------------
 
 
-@kernel
+@kernel(inline="always")
+def _ring(k: int, w: int) -> int:
+    """``k % w`` for k >= 0, w > 0, without the zero-divisor check (see kernels.fdiv)."""
+    return np.remainder(k, w)  # type: ignore[no-any-return]
+
+
+@kernel(inline="always")
 def _below(state: NDArray[np.float64], i: int, var: float) -> bool:
     """sqrt(var) < threshold i, exactly, taking the sqrt only next to the threshold."""
-    if var < state[P_TH2LO + i]:
+    lo = state[P_TH2LO + i]
+    hi = state[P_TH2HI + i]
+    th = state[P_TH + i]
+    if var < lo:
         return True
-    if var > state[P_TH2HI + i]:
+    if var > hi:
         return False
-    return bool(math.sqrt(var) < state[P_TH + i])
+    return bool(math.sqrt(var) < th)
 
 
-@kernel
+@kernel(inline="always")
 def _detect_step(
     state: NDArray[np.float64], g0: float, g1: float, g2: float, f0: float, f1: float, f2: float
 ) -> bool:
@@ -263,7 +276,7 @@ def _detect_step(
     w = int(state[P_W])
     k = int(state[D_K])
     state[D_K] = k + 1
-    slot = OFF_RING + N_SIGNALS * (k % w)
+    slot = OFF_RING + N_SIGNALS * _ring(k, w)
     x0 = g0 - state[P_MU0]
     x1 = g1 - state[P_MU0 + 1]
     x2 = g2 - state[P_MU0 + 2]
@@ -298,15 +311,15 @@ def _detect_step(
             s = 0.0
             s2 = 0.0
             for i in range(max(0, k - w + 1), k + 1):
-                x = state[OFF_RING + N_SIGNALS * (i % w) + j]
+                x = state[OFF_RING + N_SIGNALS * _ring(i, w) + j]
                 s += x
                 s2 += x * x
         state[D_S + j] = s
         state[D_S2 + j] = s2
         if still:
-            mu = s / cnt
+            mu = fdiv(s, cnt)
             if j < 6:
-                still = _below(state, j, max(s2 / cnt - mu * mu, 0.0))
+                still = _below(state, j, max(fdiv(s2, cnt) - mu * mu, 0.0))
                 if still and j < 3 and state[P_STDMEAN] > 0.0:
                     still = abs(mu) < state[P_THMEAN + j]
             elif state[P_STDMEAN] > 0.0:
@@ -331,11 +344,23 @@ def detect_kernel(
 # ---- causal: one sample, all stages ----------------------------------------------------------
 
 
-@kernel
+@kernel(inline="always")
 def _causal_sample(
-    state: NDArray[np.float64], t: float, g0: float, g1: float, g2: float, f0: float, f1: float, f2: float
+    state: NDArray[np.float64],
+    gs: NDArray[np.float64],
+    acs: NDArray[np.float64],
+    t: float,
+    g0: float,
+    g1: float,
+    g2: float,
+    f0: float,
+    f1: float,
+    f2: float,
 ) -> bool:
-    """Detector, filters and ZVC for one sample (see the module docstring for the rules)."""
+    """Detector, filters and ZVC for one sample (see the module docstring for the rules).
+
+    ``gs``, ``acs``: the filter states' views of ``state`` (made once per chunk by the caller).
+    """
     k = int(state[D_K])
     raw = _detect_step(state, g0, g1, g2, f0, f1, f2)
     in_static = k < state[P_CALHI]
@@ -362,12 +387,12 @@ def _causal_sample(
     if upd and state[P_TILT] > 0.0:
         cnt = state[D_TN]
         tilt_roll, tilt_pitch = level_roll_pitch(
-            state[D_TS] / cnt, state[D_TS + 1] / cnt, state[D_TS + 2] / cnt
+            fdiv(state[D_TS], cnt), fdiv(state[D_TS + 1], cnt), fdiv(state[D_TS + 2], cnt)
         )
     _nav_core(
         state,
-        state[OFF_G : OFF_G + GYRO_STATE_SIZE],
-        state[OFF_A : OFF_A + ACCEL_STATE_SIZE],
+        gs,
+        acs,
         t,
         g0 - state[P_MU0],
         g1 - state[P_MU0 + 1],
@@ -382,7 +407,7 @@ def _causal_sample(
     return still
 
 
-@kernel
+@kernel(inline="always")
 def _write_outputs(
     state: NDArray[np.float64],
     still: bool,
@@ -416,9 +441,11 @@ def causal_kernel(
     abias: NDArray[np.float64],
 ) -> None:
     """The causal pipeline over a chunk of samples; ``state`` carries everything to the next chunk."""
+    gs = state[OFF_G : OFF_G + GYRO_STATE_SIZE]
+    acs = state[OFF_A : OFF_A + ACCEL_STATE_SIZE]
     for k in range(t_s.shape[0]):
         still = _causal_sample(
-            state, t_s[k], gyro[k, 0], gyro[k, 1], gyro[k, 2], accel[k, 0], accel[k, 1], accel[k, 2]
+            state, gs, acs, t_s[k], gyro[k, 0], gyro[k, 1], gyro[k, 2], accel[k, 0], accel[k, 1], accel[k, 2]
         )
         still_out[k] = still
         _write_outputs(state, still, k, pos, vel, euler, gbias, abias)
@@ -438,7 +465,9 @@ def causal_one(
         bad = bad or not (math.isfinite(gyro[i]) and math.isfinite(accel[i]))
     if bad:
         return -1
-    still = _causal_sample(state, t, gyro[0], gyro[1], gyro[2], accel[0], accel[1], accel[2])
+    gs = state[OFF_G : OFF_G + GYRO_STATE_SIZE]
+    acs = state[OFF_A : OFF_A + ACCEL_STATE_SIZE]
+    still = _causal_sample(state, gs, acs, t, gyro[0], gyro[1], gyro[2], accel[0], accel[1], accel[2])
     zero = still and state[P_ZERO_VEL] > 0.0
     for i in range(3):
         state[OFF_OUT + i] = state[OFF_A + A_POS + i]
@@ -516,7 +545,7 @@ def run_tilts(accel: NDArray[np.float64], runs: NDArray[np.int64]) -> NDArray[np
     return out
 
 
-@kernel
+@kernel(inline="always")
 def knot_bias(
     knot_t: NDArray[np.float64], knot_b: NDArray[np.float64], j: int, t: float
 ) -> tuple[int, float, float, float]:
@@ -527,18 +556,34 @@ def knot_bias(
     m = knot_t.shape[0]
     while j + 1 < m and knot_t[j + 1] <= t:
         j += 1
-    if t <= knot_t[0]:
-        return j, knot_b[0, 0], knot_b[0, 1], knot_b[0, 2]
-    if j == m - 1 or t == knot_t[j]:
-        return j, knot_b[j, 0], knot_b[j, 1], knot_b[j, 2]
-    dtk = knot_t[j + 1] - knot_t[j]
-    x = t - knot_t[j]
-    return (
-        j,
-        (knot_b[j + 1, 0] - knot_b[j, 0]) / dtk * x + knot_b[j, 0],
-        (knot_b[j + 1, 1] - knot_b[j, 1]) / dtk * x + knot_b[j, 1],
-        (knot_b[j + 1, 2] - knot_b[j, 2]) / dtk * x + knot_b[j, 2],
-    )
+    jn = min(j + 1, m - 1)
+    t0 = knot_t[j]
+    t1 = knot_t[jn]
+    first = knot_t[0]
+    c0 = knot_b[j, 0]
+    c1 = knot_b[j, 1]
+    c2 = knot_b[j, 2]
+    d0 = knot_b[jn, 0]
+    d1 = knot_b[jn, 1]
+    d2 = knot_b[jn, 2]
+    k0 = knot_b[0, 0]
+    k1 = knot_b[0, 1]
+    k2 = knot_b[0, 2]
+    # (one exit, arrays read unconditionally: see _nav_core)
+    if t <= first:
+        c0, c1, c2 = k0, k1, k2
+    elif not (j == m - 1 or t == t0):
+        dtk = t1 - t0
+        x = t - t0
+        c0 = fdiv(d0 - c0, dtk) * x + c0
+        c1 = fdiv(d1 - c1, dtk) * x + c1
+        c2 = fdiv(d2 - c2, dtk) * x + c2
+    return j, c0, c1, c2
+
+
+# cos(th / 2) = 1 + Q2 th^2 + Q4 th^4 + Q6 th^6, sin(th / 2) / th = 1/2 + R2 th^2 + R4 th^4 + R6 th^6
+_Q2, _Q4, _Q6 = -1.0 / 8.0, 1.0 / 384.0, -1.0 / 46080.0
+_R2, _R4, _R6 = -1.0 / 48.0, 1.0 / 3840.0, -1.0 / 645120.0
 
 
 @kernel
@@ -570,9 +615,14 @@ def pose_rotations(
             v0 = (gyro[k, 0] - b0) * dt
             v1 = (gyro[k, 1] - b1) * dt
             v2 = (gyro[k, 2] - b2) * dt
-            th = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
-            c = math.cos(0.5 * th)
-            sc = 0.5 - th * th / 48.0 if th < 1e-6 else math.sin(0.5 * th) / th
+            th2 = v0 * v0 + v1 * v1 + v2 * v2
+            if th2 < 1e-4:  # series in th^2 (truncation < 1e-21): no sqrt, sin, cos, division
+                c = 1.0 + th2 * (_Q2 + th2 * (_Q4 + th2 * _Q6))
+                sc = 0.5 + th2 * (_R2 + th2 * (_R4 + th2 * _R6))
+            else:
+                th = math.sqrt(th2)
+                c = math.cos(0.5 * th)
+                sc = fdiv(math.sin(0.5 * th), th)
             dw, dx, dy, dz = c, sc * v0, sc * v1, sc * v2
             qw, qx, qy, qz = (
                 qw * dw - qx * dx - qy * dy - qz * dz,

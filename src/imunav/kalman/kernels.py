@@ -9,7 +9,8 @@ implementation of the filters' maths; the loops below, the fused navigation kern
 
 State layouts (indices into the state array):
 
-gyro  : t_prev, started, was_stationary, angle[3], bias[3], P[3 x (p00, p01, p11)], held[3]
+gyro  : t_prev, started, was_stationary, angle[3], bias[3], P[3 x (p00, p01, p11)], held[3],
+        sin/cos cache: (sin, cos)[3], the angles they belong to [3], steps left before a re-sync
 accel : t_prev, started, was_stationary, pos[3], vel[3], bias[3], P[3 x (6 upper-triangular)], held[3]
 """
 
@@ -24,7 +25,8 @@ from imunav._numba import kernel
 
 G_T, G_STARTED, G_WAS_STILL = 0, 1, 2
 G_ANGLE, G_BIAS, G_P, G_HELD = 3, 6, 9, 18
-GYRO_STATE_SIZE = 21
+G_SC, G_SC_ANGLE, G_SC_LEFT = 21, 27, 30
+GYRO_STATE_SIZE = 31
 
 A_T, A_STARTED, A_WAS_STILL = 0, 1, 2
 A_POS, A_VEL, A_BIAS, A_P, A_HELD = 3, 6, 9, 12, 30
@@ -32,8 +34,29 @@ ACCEL_STATE_SIZE = 33
 
 TWO_PI = 2.0 * math.pi
 
+#: The sin/cos cache is advanced by increments below this (rad) and re-synchronised with exact
+#: sin/cos every SC_RESYNC steps, or at once for a larger increment.
+SC_SMALL = 1.0 / 32.0
+SC_RESYNC = 1024.0
+# Taylor coefficients: sin d = d + d^3 S3 + d^5 S5 + d^7 S7 (error < 1e-19 for |d| < SC_SMALL),
+# cos d - 1 = d^2 C2 + ... + d^8 C8 (error < 1e-21)
+_S3, _S5, _S7 = -1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0
+_C2, _C4, _C6, _C8 = -0.5, 1.0 / 24.0, -1.0 / 720.0, 1.0 / 40320.0
 
-@kernel
+
+@kernel(inline="always")
+def fdiv(a: float, b: float) -> float:
+    """``a / b`` (IEEE, the same bits) without Python's ZeroDivisionError check.
+
+    Used in the per-sample code: the check's raise path keeps numba from pruning the reference
+    counting of the inlined state arrays, which then costs an atomic increment/decrement pair and
+    an opaque call (forcing every value through memory) per sample. A zero divisor gives inf/nan,
+    which the output records reject.
+    """
+    return np.divide(a, b)  # type: ignore[no-any-return]
+
+
+@kernel(inline="always")
 def _wrap(a: float) -> float:
     """Wrap to [-pi, pi) (frames.wrap_angle); an angle already inside is returned unchanged."""
     if -math.pi <= a < math.pi:
@@ -41,7 +64,7 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % TWO_PI - math.pi
 
 
-@kernel
+@kernel(inline="always")
 def _euler_rates(
     sr: float, cr: float, sp: float, cp: float, p: float, q: float, r: float
 ) -> tuple[float, float, float]:
@@ -50,10 +73,50 @@ def _euler_rates(
     Takes sin/cos of roll and pitch so callers can reuse them (tan(pitch) = sin / cos).
     """
     qr = q * sr + r * cr
-    return p + qr * (sp / cp), q * cr - r * sr, qr / cp
+    sec = fdiv(1.0, cp)
+    return p + qr * sp * sec, q * cr - r * sr, qr * sec
 
 
-@kernel
+@kernel(inline="always")
+def _shifted(s: float, c: float, d: float, a: float) -> tuple[float, float]:
+    """sin, cos of ``a``, given those of ``a - d``: a rotation by d for small d, else exact."""
+    if abs(d) < SC_SMALL:
+        d2 = d * d
+        sd = d + d * d2 * (_S3 + d2 * (_S5 + d2 * _S7))
+        cm1 = d2 * (_C2 + d2 * (_C4 + d2 * (_C6 + d2 * _C8)))  # cos d - 1
+        return s + (c * sd + s * cm1), c + (c * cm1 - s * sd)
+    return math.sin(a), math.cos(a)
+
+
+@kernel(inline="always")
+def _advanced(s: float, c: float, a_old: float, a: float, full: bool) -> tuple[float, float]:
+    """The sin/cos cache of an angle moved from ``a_old`` to ``a`` (exact when ``full``)."""
+    if full:
+        return math.sin(a), math.cos(a)
+    return _shifted(s, c, a - a_old, a)
+
+
+@kernel(inline="always")
+def _gyro_predict_cov(
+    p00: float, p01: float, p11: float, dt: float, gamma: float
+) -> tuple[float, float, float]:
+    """P = A P A^T + Q, Q = gamma I (paper eq. 6), one axis."""
+    return p00 - 2.0 * dt * p01 + dt * dt * p11 + gamma, p01 - dt * p11, p11 + gamma
+
+
+@kernel(inline="always")
+def _gyro_update(
+    angle: float, bias: float, p00: float, p01: float, p11: float, z: float, r: float
+) -> tuple[float, float, float, float, float]:
+    """Measurement z of the angle (paper eq. 5): y = C chi + v, C = [1, 0]; R = cov(omega_i) (eq. 7)."""
+    y = _wrap(z - angle)
+    s = p00 + r
+    k0 = fdiv(p00, s)
+    k1 = fdiv(p01, s)
+    return angle + k0 * y, bias + k1 * y, (1.0 - k0) * p00, (1.0 - k0) * p01, p11 - k1 * p01
+
+
+@kernel(inline="always")
 def gyro_step(
     state: NDArray[np.float64],
     t: float,
@@ -68,81 +131,113 @@ def gyro_step(
     r0: float,
     r1: float,
     r2: float,
-) -> tuple[float, float, float, float]:
+) -> tuple[float, float, float, float, float, float]:
     """One sample of the three gyro filters (paper eq. 4-7), in place on ``state``.
 
     ``(p, q, r)`` is the calibrated body rate of the sample, rad/s; ``still`` says whether the
     stationary measurement is applied; ``tilt_roll``, ``tilt_pitch`` are the gravity direction's
     roll and pitch (used only when ``still and tilt_from_gravity``); ``r0..r2`` are R of eq. (7).
 
-    Returns sin(roll), cos(roll), sin(pitch), cos(pitch) of the angles *before* the step
-    (those of the previous sample; all zero on the first sample, which only initialises).
+    Returns sin(roll), cos(roll), sin(pitch), cos(pitch), sin(yaw), cos(yaw) of the angles
+    *before* the step (those of the previous sample; all zero on the first sample, which only
+    initialises).
+
+    No sin/cos is evaluated per step: the state caches those of the three angles and moves them
+    by each step's increment (:func:`_shifted`, a Taylor rotation accurate to < 1 ulp per step),
+    re-synchronising with exact sin/cos every ``SC_RESYNC`` steps, after a large increment, or when
+    the angles were changed from outside (the cache records the angles it belongs to).
+
+    The state is read into locals first and written back last, with only scalar code between:
+    numba then prunes the reference counting of the inlined array argument (a per-sample atomic
+    increment/decrement pair and an opaque call that forces every value through memory).
     """
-    sr = 0.0
-    cr = 0.0
-    sp = 0.0
-    cp = 0.0
-    if state[G_STARTED] > 0.0:
-        dt = t - state[G_T]
-        a0 = state[G_ANGLE]
-        a1 = state[G_ANGLE + 1]
-        b0 = state[G_BIAS]
-        b1 = state[G_BIAS + 1]
-        b2 = state[G_BIAS + 2]
-        sr = math.sin(a0)
-        cr = math.cos(a0)
-        sp = math.sin(a1)
-        cp = math.cos(a1)
+    t_prev = state[G_T]
+    started = state[G_STARTED] > 0.0
+    was_still = state[G_WAS_STILL] > 0.0
+    a0 = state[G_ANGLE]
+    a1 = state[G_ANGLE + 1]
+    a2 = state[G_ANGLE + 2]
+    b0 = state[G_BIAS]
+    b1 = state[G_BIAS + 1]
+    b2 = state[G_BIAS + 2]
+    p00x, p01x, p11x = state[G_P], state[G_P + 1], state[G_P + 2]
+    p00y, p01y, p11y = state[G_P + 3], state[G_P + 4], state[G_P + 5]
+    p00z, p01z, p11z = state[G_P + 6], state[G_P + 7], state[G_P + 8]
+    h0 = state[G_HELD]
+    h1 = state[G_HELD + 1]
+    h2 = state[G_HELD + 2]
+    sr, cr = state[G_SC], state[G_SC + 1]
+    sp, cp = state[G_SC + 2], state[G_SC + 3]
+    sy, cy = state[G_SC + 4], state[G_SC + 5]
+    c0 = state[G_SC_ANGLE]
+    c1 = state[G_SC_ANGLE + 1]
+    c2 = state[G_SC_ANGLE + 2]
+    left = state[G_SC_LEFT]
+    if started:
+        dt = t - t_prev
+        if not (left > 0.0 and c0 == a0 and c1 == a1 and c2 == a2):  # re-sync the cache
+            sr, cr, sp, cp = math.sin(a0), math.cos(a0), math.sin(a1), math.cos(a1)
+            sy, cy = math.sin(a2), math.cos(a2)
+            c0, c1, c2 = a0, a1, a2
+            left = SC_RESYNC
         u0, u1, _u2 = _euler_rates(sr, cr, sp, cp, p, q, r)
         # midpoint rule: the Euler rates at the middle of the interval
         m0 = a0 + 0.5 * dt * (u0 - b0)
         m1 = a1 + 0.5 * dt * (u1 - b1)
-        u0, u1, u2 = _euler_rates(math.sin(m0), math.cos(m0), math.sin(m1), math.cos(m1), p, q, r)
+        smr, cmr = _shifted(sr, cr, m0 - a0, m0)
+        smp, cmp = _shifted(sp, cp, m1 - a1, m1)
+        u0, u1, u2 = _euler_rates(smr, cmr, smp, cmp, p, q, r)
         # paper eq. (4): chi_{k+1} = A chi_k + B u_k, per axis
-        state[G_ANGLE] = a0 + dt * (u0 - b0)
-        state[G_ANGLE + 1] = a1 + dt * (u1 - b1)
-        state[G_ANGLE + 2] = _wrap(state[G_ANGLE + 2] + dt * (u2 - b2))
-        for i in range(3):
-            j = G_P + 3 * i
-            p00 = state[j]
-            p01 = state[j + 1]
-            p11 = state[j + 2]
-            # P = A P A^T + Q, Q = gamma I (paper eq. 6)
-            state[j] = p00 - 2.0 * dt * p01 + dt * dt * p11 + gamma
-            state[j + 1] = p01 - dt * p11
-            state[j + 2] = p11 + gamma
-    else:
-        state[G_STARTED] = 1.0
-    state[G_T] = t
+        a0 = a0 + dt * (u0 - b0)
+        a1 = a1 + dt * (u1 - b1)
+        a2 = _wrap(a2 + dt * (u2 - b2))
+        p00x, p01x, p11x = _gyro_predict_cov(p00x, p01x, p11x, dt, gamma)
+        p00y, p01y, p11y = _gyro_predict_cov(p00y, p01y, p11y, dt, gamma)
+        p00z, p01z, p11z = _gyro_predict_cov(p00z, p01z, p11z, dt, gamma)
     if still:
-        if state[G_WAS_STILL] == 0.0:
-            for i in range(3):
-                state[G_HELD + i] = state[G_ANGLE + i]
-        for i in range(3):
-            if tilt_from_gravity and i == 0:
-                z = tilt_roll
-            elif tilt_from_gravity and i == 1:
-                z = tilt_pitch
-            else:
-                z = state[G_HELD + i]
-            r_i = r0 if i == 0 else (r1 if i == 1 else r2)
-            # paper eq. (5): y = C chi + v, C = [1, 0]; R = cov(omega_i) (eq. 7)
-            y = _wrap(z - state[G_ANGLE + i])
-            j = G_P + 3 * i
-            p00 = state[j]
-            p01 = state[j + 1]
-            p11 = state[j + 2]
-            s = p00 + r_i
-            k0 = p00 / s
-            k1 = p01 / s
-            state[G_ANGLE + i] += k0 * y
-            state[G_BIAS + i] += k1 * y
-            state[j] = (1.0 - k0) * p00
-            state[j + 1] = (1.0 - k0) * p01
-            state[j + 2] = p11 - k1 * p01
-        state[G_ANGLE + 2] = _wrap(state[G_ANGLE + 2])
+        if not was_still:
+            h0, h1, h2 = a0, a1, a2
+        z0 = tilt_roll if tilt_from_gravity else h0
+        z1 = tilt_pitch if tilt_from_gravity else h1
+        a0, b0, p00x, p01x, p11x = _gyro_update(a0, b0, p00x, p01x, p11x, z0, r0)
+        a1, b1, p00y, p01y, p11y = _gyro_update(a1, b1, p00y, p01y, p11y, z1, r1)
+        a2, b2, p00z, p01z, p11z = _gyro_update(a2, b2, p00z, p01z, p11z, h2, r2)
+        a2 = _wrap(a2)
+    nsr, ncr, nsp, ncp, nsy, ncy = sr, cr, sp, cp, sy, cy
+    if started:  # move the cache to the new angles
+        left -= 1.0
+        full = left <= 0.0
+        nsr, ncr = _advanced(sr, cr, c0, a0, full)
+        nsp, ncp = _advanced(sp, cp, c1, a1, full)
+        nsy, ncy = _advanced(sy, cy, c2, a2, full)
+        c0, c1, c2 = a0, a1, a2
+        if full:
+            left = SC_RESYNC
+    else:
+        sr = cr = sp = cp = sy = cy = 0.0
+    state[G_T] = t
+    state[G_STARTED] = 1.0
     state[G_WAS_STILL] = 1.0 if still else 0.0
-    return sr, cr, sp, cp
+    state[G_ANGLE] = a0
+    state[G_ANGLE + 1] = a1
+    state[G_ANGLE + 2] = a2
+    state[G_BIAS] = b0
+    state[G_BIAS + 1] = b1
+    state[G_BIAS + 2] = b2
+    state[G_P], state[G_P + 1], state[G_P + 2] = p00x, p01x, p11x
+    state[G_P + 3], state[G_P + 4], state[G_P + 5] = p00y, p01y, p11y
+    state[G_P + 6], state[G_P + 7], state[G_P + 8] = p00z, p01z, p11z
+    state[G_HELD] = h0
+    state[G_HELD + 1] = h1
+    state[G_HELD + 2] = h2
+    state[G_SC], state[G_SC + 1] = nsr, ncr
+    state[G_SC + 2], state[G_SC + 3] = nsp, ncp
+    state[G_SC + 4], state[G_SC + 5] = nsy, ncy
+    state[G_SC_ANGLE] = c0
+    state[G_SC_ANGLE + 1] = c1
+    state[G_SC_ANGLE + 2] = c2
+    state[G_SC_LEFT] = left
+    return sr, cr, sp, cp, sy, cy
 
 
 @kernel
@@ -189,7 +284,7 @@ def gyro_kf_kernel(
             bias_out[k, i] = state[G_BIAS + i]
 
 
-@kernel
+@kernel(inline="always")
 def _update3(state: NDArray[np.float64], x0: int, p0: int, j: int, z: float, r: float) -> None:
     """Scalar measurement of state component j in {0, 1} (H = e_j) of a 3-state filter, in place.
 
@@ -208,9 +303,9 @@ def _update3(state: NDArray[np.float64], x0: int, p0: int, j: int, z: float, r: 
         h0, h1, h2 = p01, p11, p12
     s = (p00 if j == 0 else p11) + r
     y = z - state[x0 + 3 * j]
-    K0 = h0 / s
-    K1 = h1 / s
-    K2 = h2 / s
+    K0 = fdiv(h0, s)
+    K1 = fdiv(h1, s)
+    K2 = fdiv(h2, s)
     state[x0] += K0 * y
     state[x0 + 3] += K1 * y
     state[x0 + 6] += K2 * y
@@ -222,7 +317,7 @@ def _update3(state: NDArray[np.float64], x0: int, p0: int, j: int, z: float, r: 
     state[p0 + 5] = p22 - K2 * h2
 
 
-@kernel
+@kernel(inline="always")
 def accel_step(
     state: NDArray[np.float64],
     t: float,
