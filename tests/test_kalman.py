@@ -15,7 +15,6 @@ from imunav.kalman import (
     gyro_filter,
     gyro_noise,
 )
-from imunav.kalman.kernels import G_ANGLE, G_SC, G_SC_ANGLE, G_SC_LEFT, SC_RESYNC
 from imunav.kalman.reference import accel_kf_reference, gyro_kf_reference
 from imunav.records import Calibration
 
@@ -150,7 +149,7 @@ def test_the_oracle_comparison_can_fail() -> None:
 
 
 def _gyro_vs_reference(t, rate, tilt, still, calib, s):  # type: ignore[no-untyped-def]
-    euler, bias, st_ = gyro_filter(t, rate, tilt, still, calib, s, use_updates=True)
+    euler, bias, _st = gyro_filter(t, rate, tilt, still, calib, s, use_updates=True)
     r_meas, P0 = gyro_noise(calib, s)
     euler_ref, bias_ref = gyro_kf_reference(
         t, rate, tilt, still, use_updates=True, tilt_from_gravity=s.tilt_source == "gravity",
@@ -158,14 +157,13 @@ def _gyro_vs_reference(t, rate, tilt, still, calib, s):  # type: ignore[no-untyp
     )  # fmt: skip
     np.testing.assert_allclose(euler, euler_ref, rtol=0, atol=1e-9)
     np.testing.assert_allclose(bias, bias_ref, rtol=0, atol=1e-9)
-    return st_
 
 
 @pytest.mark.parametrize("rate_hz", [100.0, 1000.0])
 @pytest.mark.parametrize("turn", [2.0, 6.0, 15.0])
 @pytest.mark.parametrize("axis", [0, 2])
 def test_large_steps_take_the_exact_sin_cos(rate_hz: float, turn: float, axis: int) -> None:
-    """Angle increments beyond SC_SMALL per step (fast roll or yaw spins, wrapping many times)."""
+    """Fast roll or yaw spins (up to 0.2 rad per step), the angles wrapping many times."""
     rng = np.random.default_rng(int(turn) + axis)
     calib = _calib(rng)
     n = 4000
@@ -175,36 +173,4 @@ def test_large_steps_take_the_exact_sin_cos(rate_hz: float, turn: float, axis: i
     rate += rng.normal(0.0, 0.01, (n, 3))
     still = (t % 2.0) < 0.5
     tilt = rng.normal(0, 0.3, (n, 2))
-    st_ = _gyro_vs_reference(t, rate, tilt, still, calib, GyroKfSettings())
-    assert st_[G_SC_LEFT] > 0
-
-
-def test_sin_cos_cache_resyncs_and_stays_exact() -> None:
-    """Over many re-sync periods the cached sin/cos stay those of the angles (to ~1e-14)."""
-    calib, t, rate, tilt, still, _a = _random_case(5, int(5.5 * SC_RESYNC), 0.2, 0.001)
-    rate *= 0.05  # small increments: the cache is advanced by series between re-syncs
-    s = GyroKfSettings()
-    st_ = _gyro_vs_reference(t, rate, tilt, still, calib, s)
-    angles = st_[G_ANGLE : G_ANGLE + 3]
-    np.testing.assert_array_equal(st_[G_SC_ANGLE : G_SC_ANGLE + 3], angles)
-    np.testing.assert_allclose(st_[G_SC : G_SC + 6 : 2], np.sin(angles), rtol=0, atol=1e-14)
-    np.testing.assert_allclose(st_[G_SC + 1 : G_SC + 6 : 2], np.cos(angles), rtol=0, atol=1e-14)
-    assert 0 < st_[G_SC_LEFT] <= SC_RESYNC
-
-
-def test_sin_cos_cache_follows_angles_changed_from_outside() -> None:
-    """A state whose angles were edited between chunks re-syncs instead of using a stale cache."""
-    calib, t, rate, tilt, still, _a = _random_case(8, 400, 0.0, 0.05)
-    s = GyroKfSettings()
-    _e, _b, st_ = gyro_filter(t[:200], rate[:200], tilt[:200], still[:200], calib, s, use_updates=True)
-    st_[G_ANGLE : G_ANGLE + 3] += np.array([0.3, -0.2, 1.0])
-    edited = st_.copy()
-    e_cached, _b, _ = gyro_filter(
-        t[200:], rate[200:], tilt[200:], still[200:], calib, s, use_updates=True, state=st_
-    )
-    fresh = edited.copy()
-    fresh[G_SC_LEFT] = 0.0  # force an exact re-sync
-    e_fresh, _b, _ = gyro_filter(
-        t[200:], rate[200:], tilt[200:], still[200:], calib, s, use_updates=True, state=fresh
-    )
-    np.testing.assert_array_equal(e_cached, e_fresh)
+    _gyro_vs_reference(t, rate, tilt, still, calib, GyroKfSettings())

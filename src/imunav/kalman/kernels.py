@@ -9,8 +9,7 @@ implementation of the filters' maths; the loops below, the fused navigation kern
 
 State layouts (indices into the state array):
 
-gyro  : t_prev, started, was_stationary, angle[3], bias[3], P[3 x (p00, p01, p11)], held[3],
-        sin/cos cache: (sin, cos)[3], the angles they belong to [3], steps left before a re-sync
+gyro  : t_prev, started, was_stationary, angle[3], bias[3], P[3 x (p00, p01, p11)], held[3]
 accel : t_prev, started, was_stationary, pos[3], vel[3], bias[3], P[3 x (6 upper-triangular)], held[3]
 """
 
@@ -25,23 +24,13 @@ from imunav._numba import kernel
 
 G_T, G_STARTED, G_WAS_STILL = 0, 1, 2
 G_ANGLE, G_BIAS, G_P, G_HELD = 3, 6, 9, 18
-G_SC, G_SC_ANGLE, G_SC_LEFT = 21, 27, 30
-GYRO_STATE_SIZE = 31
+GYRO_STATE_SIZE = 21
 
 A_T, A_STARTED, A_WAS_STILL = 0, 1, 2
 A_POS, A_VEL, A_BIAS, A_P, A_HELD = 3, 6, 9, 12, 30
 ACCEL_STATE_SIZE = 33
 
 TWO_PI = 2.0 * math.pi
-
-#: The sin/cos cache is advanced by increments below this (rad) and re-synchronised with exact
-#: sin/cos every SC_RESYNC steps, or at once for a larger increment.
-SC_SMALL = 1.0 / 32.0
-SC_RESYNC = 1024.0
-# Taylor coefficients: sin d = d + d^3 S3 + d^5 S5 + d^7 S7 (error < 1e-19 for |d| < SC_SMALL),
-# cos d - 1 = d^2 C2 + ... + d^8 C8 (error < 1e-21)
-_S3, _S5, _S7 = -1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0
-_C2, _C4, _C6, _C8 = -0.5, 1.0 / 24.0, -1.0 / 720.0, 1.0 / 40320.0
 
 
 @kernel(inline="always")
@@ -73,27 +62,7 @@ def _euler_rates(
     Takes sin/cos of roll and pitch so callers can reuse them (tan(pitch) = sin / cos).
     """
     qr = q * sr + r * cr
-    sec = fdiv(1.0, cp)
-    return p + qr * sp * sec, q * cr - r * sr, qr * sec
-
-
-@kernel(inline="always")
-def _shifted(s: float, c: float, d: float, a: float) -> tuple[float, float]:
-    """sin, cos of ``a``, given those of ``a - d``: a rotation by d for small d, else exact."""
-    if abs(d) < SC_SMALL:
-        d2 = d * d
-        sd = d + d * d2 * (_S3 + d2 * (_S5 + d2 * _S7))
-        cm1 = d2 * (_C2 + d2 * (_C4 + d2 * (_C6 + d2 * _C8)))  # cos d - 1
-        return s + (c * sd + s * cm1), c + (c * cm1 - s * sd)
-    return math.sin(a), math.cos(a)
-
-
-@kernel(inline="always")
-def _advanced(s: float, c: float, a_old: float, a: float, full: bool) -> tuple[float, float]:
-    """The sin/cos cache of an angle moved from ``a_old`` to ``a`` (exact when ``full``)."""
-    if full:
-        return math.sin(a), math.cos(a)
-    return _shifted(s, c, a - a_old, a)
+    return p + qr * fdiv(sp, cp), q * cr - r * sr, fdiv(qr, cp)
 
 
 @kernel(inline="always")
@@ -142,11 +111,6 @@ def gyro_step(
     *before* the step (those of the previous sample; all zero on the first sample, which only
     initialises).
 
-    No sin/cos is evaluated per step: the state caches those of the three angles and moves them
-    by each step's increment (:func:`_shifted`, a Taylor rotation accurate to < 1 ulp per step),
-    re-synchronising with exact sin/cos every ``SC_RESYNC`` steps, after a large increment, or when
-    the angles were changed from outside (the cache records the angles it belongs to).
-
     The state is read into locals first and written back last, with only scalar code between:
     numba then prunes the reference counting of the inlined array argument (a per-sample atomic
     increment/decrement pair and an opaque call that forces every value through memory).
@@ -166,27 +130,16 @@ def gyro_step(
     h0 = state[G_HELD]
     h1 = state[G_HELD + 1]
     h2 = state[G_HELD + 2]
-    sr, cr = state[G_SC], state[G_SC + 1]
-    sp, cp = state[G_SC + 2], state[G_SC + 3]
-    sy, cy = state[G_SC + 4], state[G_SC + 5]
-    c0 = state[G_SC_ANGLE]
-    c1 = state[G_SC_ANGLE + 1]
-    c2 = state[G_SC_ANGLE + 2]
-    left = state[G_SC_LEFT]
+    sr = cr = sp = cp = sy = cy = 0.0
     if started:
         dt = t - t_prev
-        if not (left > 0.0 and c0 == a0 and c1 == a1 and c2 == a2):  # re-sync the cache
-            sr, cr, sp, cp = math.sin(a0), math.cos(a0), math.sin(a1), math.cos(a1)
-            sy, cy = math.sin(a2), math.cos(a2)
-            c0, c1, c2 = a0, a1, a2
-            left = SC_RESYNC
+        sr, cr, sp, cp = math.sin(a0), math.cos(a0), math.sin(a1), math.cos(a1)
+        sy, cy = math.sin(a2), math.cos(a2)
         u0, u1, _u2 = _euler_rates(sr, cr, sp, cp, p, q, r)
         # midpoint rule: the Euler rates at the middle of the interval
         m0 = a0 + 0.5 * dt * (u0 - b0)
         m1 = a1 + 0.5 * dt * (u1 - b1)
-        smr, cmr = _shifted(sr, cr, m0 - a0, m0)
-        smp, cmp = _shifted(sp, cp, m1 - a1, m1)
-        u0, u1, u2 = _euler_rates(smr, cmr, smp, cmp, p, q, r)
+        u0, u1, u2 = _euler_rates(math.sin(m0), math.cos(m0), math.sin(m1), math.cos(m1), p, q, r)
         # paper eq. (4): chi_{k+1} = A chi_k + B u_k, per axis
         a0 = a0 + dt * (u0 - b0)
         a1 = a1 + dt * (u1 - b1)
@@ -203,18 +156,6 @@ def gyro_step(
         a1, b1, p00y, p01y, p11y = _gyro_update(a1, b1, p00y, p01y, p11y, z1, r1)
         a2, b2, p00z, p01z, p11z = _gyro_update(a2, b2, p00z, p01z, p11z, h2, r2)
         a2 = _wrap(a2)
-    nsr, ncr, nsp, ncp, nsy, ncy = sr, cr, sp, cp, sy, cy
-    if started:  # move the cache to the new angles
-        left -= 1.0
-        full = left <= 0.0
-        nsr, ncr = _advanced(sr, cr, c0, a0, full)
-        nsp, ncp = _advanced(sp, cp, c1, a1, full)
-        nsy, ncy = _advanced(sy, cy, c2, a2, full)
-        c0, c1, c2 = a0, a1, a2
-        if full:
-            left = SC_RESYNC
-    else:
-        sr = cr = sp = cp = sy = cy = 0.0
     state[G_T] = t
     state[G_STARTED] = 1.0
     state[G_WAS_STILL] = 1.0 if still else 0.0
@@ -230,13 +171,6 @@ def gyro_step(
     state[G_HELD] = h0
     state[G_HELD + 1] = h1
     state[G_HELD + 2] = h2
-    state[G_SC], state[G_SC + 1] = nsr, ncr
-    state[G_SC + 2], state[G_SC + 3] = nsp, ncp
-    state[G_SC + 4], state[G_SC + 5] = nsy, ncy
-    state[G_SC_ANGLE] = c0
-    state[G_SC_ANGLE + 1] = c1
-    state[G_SC_ANGLE + 2] = c2
-    state[G_SC_LEFT] = left
     return sr, cr, sp, cp, sy, cy
 
 
