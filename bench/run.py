@@ -214,7 +214,8 @@ def cold_start() -> tuple[float, float]:
 
         path = Path(tmp) / "imu0.csv"
         write_euroc_imu(rest_motion_log(20_000, 200.0, seed=3), path)
-        env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / "numba-cache")}
+        # imunav keeps its numba cache under $IMUNAV_CACHE_DIR (see imunav._numba): an empty one is cold
+        env = {**os.environ, "IMUNAV_CACHE_DIR": str(Path(tmp) / "numba-cache")}
         exe = str(Path(sys.executable).parent / "imunav")
         times = []
         for _ in range(2):
@@ -331,7 +332,7 @@ def main() -> None:
     cold, warm = cold_start()
     print(
         f"\n`imunav run` on a 20 000-sample EuRoC file: cold numba cache {cold:.2f} s, "
-        f"warm cache {warm:.2f} s"
+        f"warm cache {warm:.2f} s (make setup fills the cache once: python -m imunav.warmup)"
     )
     if args.quick:
         print("files: skipped (--quick)")
