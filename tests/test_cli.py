@@ -153,3 +153,16 @@ def test_demo_runs_on_the_embedded_data(tmp_path: Path) -> None:
     }
     end = {name: float(rows[name].split("|")[2]) for name in ("raw", "kf-zvc")}
     assert end["kf-zvc"] < 0.1 * end["raw"]
+
+
+def test_bag_topic_and_truth_overlap_errors_are_one_line(tmp_path: Path) -> None:
+    from imunav.sim import simulate
+    from imunav.writers import write_ros2_bag
+
+    log, _truth = simulate("paper-translation", seed=1)
+    bag = write_ros2_bag(log, tmp_path / "bag", topic="/imu/data")
+    assert run("run", bag, "--topic", "/imu/data").returncode == 0
+    assert_one_line_error(run("run", bag, "--topic", "/nope"), "/nope", "/imu/data")
+    far = tmp_path / "far.tum"
+    far.write_text("1000.0 0 0 0 0 0 0 1\n1001.0 1 0 0 0 0 0 1\n")
+    assert_one_line_error(run("evaluate", bag, "--truth", far), "overlap")
