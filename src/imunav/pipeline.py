@@ -37,9 +37,9 @@ from imunav.zvc import (
     alg2_literal,
     bias_knots,
     detrend_velocity,
-    gyro_bias_trend,
     integrate_velocity,
     literal_velocity_deadband,
+    trend_from_knots,
 )
 
 
@@ -132,13 +132,13 @@ def navigate_staged(
     min_n = max(2, round(s.zvc.min_period_s * log.rate_hz))
     margin = window_samples(t, s.stationary.window_s) // 2  # run edges a centred window may blur
     if offline_zvc:
-        bias_b = gyro_bias_trend(t, gyro, still, calib.gyro_bias_b_radps, min_n, margin)
+        knot_t, knot_b = bias_knots(t, gyro, still, min_n, margin)
+        bias_b = trend_from_knots(t, knot_t, knot_b, calib.gyro_bias_b_radps)
     else:
         bias_b = np.broadcast_to(calib.gyro_bias_b_radps, gyro.shape)
     rate_b = gyro - bias_b
     extra: dict[str, object] = {}
     if offline_zvc and s.zvc.pose_accel_bias:  # beyond the paper: bias from poses (imunav.poses)
-        knot_t, knot_b = bias_knots(t, gyro, still, min_n, margin)
         accel, calib, extra["pose_accel_bias"] = correct_accel_bias(
             t, gyro, accel, still, knot_t, knot_b, calib, min_n, margin
         )

@@ -153,8 +153,13 @@ def gyro_bias_trend(
     held. Without any usable period this is ``mu0`` everywhere.
     """
     knot_t, knot_b = bias_knots(t_s, gyro_b_radps, stationary, min_samples, margin)
+    return trend_from_knots(t_s, knot_t, knot_b, mu0)
+
+
+def trend_from_knots(t_s: FloatArray, knot_t: FloatArray, knot_b: FloatArray, mu0: FloatArray) -> FloatArray:
+    """The bias (n, 3) at ``t_s`` from :func:`bias_knots` (linear, held outside); ``mu0`` without knots."""
     if knot_t.size == 0:
-        return np.broadcast_to(mu0, gyro_b_radps.shape).copy()
+        return np.broadcast_to(mu0, (t_s.size, 3)).copy()
     return np.stack([np.interp(t_s, knot_t, knot_b[:, i]) for i in range(3)], axis=1)
 
 
