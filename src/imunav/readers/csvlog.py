@@ -22,7 +22,7 @@ import numpy as np
 
 from imunav.errors import ReaderError, UnitsError
 from imunav.readers.common import build_imu_log, row_namer, warn
-from imunav.readers.fastcsv import Data, parse_table
+from imunav.readers.fastcsv import Data, Table, parse_table
 from imunav.readers.units import (
     FACTORS,
     FLAGS,
@@ -258,6 +258,24 @@ def _load(source: Path) -> Data:
         raise ReaderError(f"{source}: cannot read ({err.strerror or err})") from err
 
 
+def header_table(data: Data, header: Header, cols: list[int], source: Path, *, fast: bool = True) -> Table:
+    """The numeric rows below ``header`` (columns ``cols``); ReaderError if there are none."""
+    table = parse_table(
+        data,
+        header.body_start,
+        header.body_line,
+        ncols=len(header.names),
+        wanted=cols,
+        names=header.names,
+        delim=header.delim,
+        source=source,
+        fast=fast,
+    )
+    if table.values.shape[0] == 0:
+        raise ReaderError(f"{source}: header only, no data rows")
+    return table
+
+
 def read_csv(
     path: str | Path,
     *,
@@ -308,19 +326,7 @@ def read_csv(
     )
     order = ("t", "gx", "gy", "gz", "ax", "ay", "az")
     cols = [cmap.index[k] for k in order]
-    table = parse_table(
-        data,
-        header.body_start,
-        header.body_line,
-        ncols=len(header.names),
-        wanted=cols,
-        names=header.names,
-        delim=header.delim,
-        source=source,
-        fast=fast,
-    )
-    if table.values.shape[0] == 0:
-        raise ReaderError(f"{source}: header only, no data rows")
+    table = header_table(data, header, cols, source, fast=fast)
     vals = table.values
     t_s = vals[:, 0] / TIME_DIVISORS[units["time"]]
     gyro = vals[:, 1:4] * FACTORS["gyro"][units["gyro"]]

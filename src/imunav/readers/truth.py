@@ -29,7 +29,7 @@ from scipy.spatial.transform import Rotation
 from imunav.errors import ReaderError, RecordError
 from imunav.frames import euler_to_quat_wxyz, euler_to_rotation
 from imunav.readers.common import warn
-from imunav.readers.csvlog import is_blank, read_header, split_unit
+from imunav.readers.csvlog import Header, header_table, is_blank, read_header, split_unit
 from imunav.readers.euroc import TRUTH_CANDIDATES, find_in_folder
 from imunav.readers.fastcsv import Table, parse_table
 from imunav.records import FloatArray, GroundTruth
@@ -104,19 +104,8 @@ def _columns(source: Path, data: bytes) -> tuple[dict[str, int], Any]:
     return index, header
 
 
-def _table(source: Path, data: bytes, header: Any, cols: list[int]) -> Table:
-    table = parse_table(
-        data,
-        header.body_start,
-        header.body_line,
-        ncols=len(header.names),
-        wanted=cols,
-        names=header.names,
-        delim=header.delim,
-        source=source,
-    )
-    if table.values.shape[0] == 0:
-        raise ReaderError(f"{source}: header only, no data rows")
+def _table(source: Path, data: bytes, header: Header, cols: list[int]) -> Table:
+    table = header_table(data, header, cols, source)
     bad = ~np.isfinite(table.values)
     if bad.any():
         k, c = (int(i) for i in np.argwhere(bad)[0])
