@@ -70,45 +70,52 @@ def plot_run(
         plt.close(fig)
         paths.append(path)
 
-    fig, axs = plt.subplots(3, 1, sharex=True, figsize=(9, 7))
-    for i, ax in enumerate(axs):
-        shade_stationary(ax, t, traj.stationary)
-        ax.plot(t, log.gyro_b_radps[n0:, i], lw=0.6, color="tab:gray", label="raw")
-        ax.plot(t, rate[:, i], lw=0.9, color="tab:blue", label="compensated")
-        ax.set_ylabel(f"gyro {AXES[i]} [rad/s]")
-    axs[0].legend(loc="upper right", fontsize=8)
-    axs[-1].set_xlabel("time [s]")
-    fig.suptitle(f"Gyroscope, raw vs compensated ({traj.method})")
-    save(fig, "gyro.png")
+    def per_axis(
+        name: str, title: str, ylabels: list[str], curves: list[tuple[FloatArray, dict[str, Any]]]
+    ) -> None:
+        """Three stacked axes (x, y, z or roll, pitch, yaw), rest shaded, one line per curve."""
+        fig, axs = plt.subplots(3, 1, sharex=True, figsize=(9, 7))
+        for i, ax in enumerate(axs):
+            shade_stationary(ax, t, traj.stationary)
+            for data, style in curves:
+                ax.plot(t, data[:, i], **style)
+            ax.set_ylabel(ylabels[i])
+        if any("label" in style for _data, style in curves):
+            axs[0].legend(loc="upper right", fontsize=8)
+        axs[-1].set_xlabel("time [s]")
+        fig.suptitle(title)
+        save(fig, name)
 
-    fig, axs = plt.subplots(3, 1, sharex=True, figsize=(9, 7))
-    for i, ax in enumerate(axs):
-        shade_stationary(ax, t, traj.stationary)
-        ax.plot(t, log.accel_b_mps2[n0:, i], lw=0.6, color="tab:gray", label="raw f_b")
-        ax.plot(t, acc_w[:, i], lw=0.9, color="tab:red", label="compensated a_w")
-        ax.set_ylabel(f"accel {AXES[i]} [m/s²]")
-    axs[0].legend(loc="upper right", fontsize=8)
-    axs[-1].set_xlabel("time [s]")
-    fig.suptitle("Accelerometer: raw specific force (body) vs compensated acceleration (world)")
-    save(fig, "accel.png")
-
-    fig, axs = plt.subplots(3, 1, sharex=True, figsize=(9, 7))
-    for i, ax in enumerate(axs):
-        shade_stationary(ax, t, traj.stationary)
-        ax.plot(t, np.degrees(traj.euler_rad[:, i]), color="tab:green")
-        ax.set_ylabel(f"{ANGLES[i]} [deg]")
-    axs[-1].set_xlabel("time [s]")
-    fig.suptitle("Attitude")
-    save(fig, "angles.png")
-
-    fig, axs = plt.subplots(3, 1, sharex=True, figsize=(9, 7))
-    for i, ax in enumerate(axs):
-        shade_stationary(ax, t, traj.stationary)
-        ax.plot(t, traj.pos_w_m[:, i], color="tab:purple")
-        ax.set_ylabel(f"{AXES[i]} [m]")
-    axs[-1].set_xlabel("time [s]")
-    fig.suptitle("Position per axis (world)")
-    save(fig, "position.png")
+    per_axis(
+        "gyro.png",
+        f"Gyroscope, raw vs compensated ({traj.method})",
+        [f"gyro {a} [rad/s]" for a in AXES],
+        [
+            (log.gyro_b_radps[n0:], {"lw": 0.6, "color": "tab:gray", "label": "raw"}),
+            (rate, {"lw": 0.9, "color": "tab:blue", "label": "compensated"}),
+        ],
+    )
+    per_axis(
+        "accel.png",
+        "Accelerometer: raw specific force (body) vs compensated acceleration (world)",
+        [f"accel {a} [m/s²]" for a in AXES],
+        [
+            (log.accel_b_mps2[n0:], {"lw": 0.6, "color": "tab:gray", "label": "raw f_b"}),
+            (acc_w, {"lw": 0.9, "color": "tab:red", "label": "compensated a_w"}),
+        ],
+    )
+    per_axis(
+        "angles.png",
+        "Attitude",
+        [f"{a} [deg]" for a in ANGLES],
+        [(np.degrees(traj.euler_rad), {"color": "tab:green"})],
+    )
+    per_axis(
+        "position.png",
+        "Position per axis (world)",
+        [f"{a} [m]" for a in AXES],
+        [(traj.pos_w_m, {"color": "tab:purple"})],
+    )
 
     fig, ax = plt.subplots(figsize=(6.5, 6))
     ax.plot(traj.pos_w_m[:, 0], traj.pos_w_m[:, 1], color="tab:purple", label=traj.method)
