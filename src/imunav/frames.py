@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
-from imunav.records import FloatArray
+from imunav._types import FloatArray
 
 #: Standard gravity, m/s^2; the pipeline uses the local magnitude measured at rest instead.
 STANDARD_GRAVITY_MPS2 = 9.80665

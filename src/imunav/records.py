@@ -15,10 +15,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from imunav._types import BoolArray as BoolArray  # re-exported: older imports name records
+from imunav._types import FloatArray as FloatArray
 from imunav.errors import RecordError
-
-FloatArray = NDArray[np.float64]
-BoolArray = NDArray[np.bool_]
 
 
 def _frozen(arr: NDArray[Any]) -> NDArray[Any]:
