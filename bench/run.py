@@ -1,6 +1,6 @@
 """make bench: samples/s of each stage and of navigate(), streaming rates, memory, cold start, files.
 
-Ratios are against the plain numpy per-sample reference (imunav.kalman.reference, timed on a
+Ratios are against the plain numpy per-sample reference (tests/oracles/kalman.py, timed on a
 slice and scaled) and against filterpy's KalmanFilter measured in the same run. Medians of
 several runs; one core (numba kernels are single-threaded). ``--quick`` skips n = 1e7 and the
 1-hour files.
@@ -27,14 +27,16 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
 from fastlogs import rest_motion_log  # noqa: E402
-from imunav import fastpath  # noqa: E402
+from imunav import bias, pipeline, stationary, zvc  # noqa: E402
 from imunav.calibrate import calibrate  # noqa: E402
 from imunav.kalman import AccelKfSettings, GyroKfSettings, accel_noise, gyro_noise  # noqa: E402
-from imunav.kalman.reference import accel_kf_reference, gyro_kf_reference  # noqa: E402
 from imunav.methods import get_method  # noqa: E402
-from imunav.pipeline import NavSettings, navigate, navigate_staged  # noqa: E402
+from imunav.pipeline import navigate  # noqa: E402
 from imunav.records import ImuLog, Trajectory  # noqa: E402
+from imunav.settings import NavSettings  # noqa: E402
 from imunav.streaming import Navigator  # noqa: E402
+from oracles.kalman import accel_kf_reference, gyro_kf_reference  # noqa: E402
+from oracles.staged import navigate_oracle  # noqa: E402
 
 
 def median_time(fn: Callable[[], Any], repeat: int) -> float:
@@ -63,56 +65,79 @@ def machine() -> str:
 
 
 def stages(log: ImuLog, repeat: int) -> dict[str, float]:
-    """Seconds per stage of the fused offline path (as fastpath.navigate_offline runs them)."""
+    """Seconds per stage of the offline path (as imunav.pipeline._offline runs them)."""
     s = NavSettings()
     m = get_method("kf-zvc")
     t, g, a = log.t_s, log.gyro_b_radps, log.accel_b_mps2
     n = t.size
     calib = calibrate(log)
     cal_hi = int(np.searchsorted(t, calib.stop_s, side="right"))
-    w = fastpath.window_samples(t, s.stationary.window_s)
-    st0 = fastpath.make_state(
-        calib, s, window=w, min_len=200, cal_hi=cal_hi, use_updates=True, zero_velocity=True
-    )
+    w = stationary.window_samples(t, s.stationary.window_s)
+    dp = stationary.detector_params(calib, s.stationary, w)
     raw = np.empty(n, dtype=bool)
     still = np.empty(n, dtype=bool)
-    outs = fastpath._outputs(n)
+    outs = pipeline._Outputs(n, False)
     knots: list[Any] = []
 
     def detect() -> None:
-        fastpath.detect_kernel(g, a, st0.copy(), raw)
+        stationary.detect_kernel(g, a, dp, stationary.detector_state(w), raw)
 
     def mask() -> None:
-        fastpath.centre_mask_kernel(raw, w, 200, cal_hi, still)
+        stationary.centre_mask_kernel(raw, w, 200, cal_hi, still)
 
-    def bias_knots() -> None:
-        knots[:] = fastpath.bias_knots(t, g, still, 500, w // 2)
+    def knots_() -> None:
+        knots[:] = bias.bias_knots(t, g, still, 500, w // 2)
 
     def filters() -> None:
-        runs = fastpath.run_bounds(still)
-        tilts = fastpath.run_tilts(a, runs)
-        fastpath.offline_kernel(
-            st0.copy(), t, g, a, still, knots[0], knots[1], runs[:, 1].copy(), tilts, *outs
+        runs = stationary.run_bounds(still)
+        tilts = stationary.run_tilts(a, runs)
+        buf = pipeline._buffer(
+            calib, m, s, window=w, min_len=200, cal_hi=cal_hi, rate_hz=1000.0, zvc_window=300
+        )
+        pipeline.offline_kernel(
+            pipeline.method_token(m, s),
+            buf,
+            t,
+            g,
+            a,
+            still,
+            knots[0],
+            knots[1],
+            np.ascontiguousarray(runs[:, 1]),
+            tilts,
+            outs.pos,
+            outs.vel,
+            outs.euler,
+            outs.gbias,
+            outs.abias,
+            outs.inputs,
         )
 
     def detrend() -> None:
-        fastpath.detrend_kernel(t, still, outs[1].copy(), outs[0])
+        zvc.detrend_kernel(t, still, outs.vel.copy(), outs.pos)
 
     def record() -> None:
-        Trajectory(t, outs[0], outs[1], outs[2], still, gyro_bias_b_radps=outs[3], accel_bias_w_mps2=outs[4])
+        Trajectory(
+            t,
+            outs.pos,
+            outs.vel,
+            outs.euler,
+            still,
+            gyro_bias_b_radps=outs.gbias,
+            accel_bias_w_mps2=outs.abias,
+        )
 
     res = {"calibrate (static period)": median_time(lambda: calibrate(log), repeat)}
     for name, fn in (
         ("A  Alg. 1 detector (trailing)", detect),
         ("   centre + short runs", mask),
-        ("   gyro bias knots", bias_knots),
+        ("   gyro bias knots", knots_),
         ("B  filters + rotation (fused)", filters),
         ("C  ZVC + detrend + position", detrend),
         ("   Trajectory record (validation)", record),
     ):
         fn()
         res[name] = median_time(fn, repeat)
-    _ = m
     return res
 
 
@@ -128,9 +153,17 @@ def reference_rate(n: int = 3000) -> float:
     r_pos, P0a = accel_noise(calib, AccelKfSettings())
     t0 = time.perf_counter()
     gyro_kf_reference(
-        t, rate_b, np.zeros((n, 2)), still, use_updates=True, tilt_from_gravity=True, gamma=1e-9,
-        r_meas=r_meas, angle0=calib.euler0_rad, P0=P0,
-    )  # fmt: skip
+        t,
+        rate_b,
+        np.zeros((n, 2)),
+        still,
+        use_updates=True,
+        tilt_from_gravity=True,
+        gamma=1e-9,
+        r_meas=r_meas,
+        angle0=calib.euler0_rad,
+        P0=P0,
+    )
     accel_kf_reference(
         t, log.accel_b_mps2[sl], still, use_updates=True, beta=0.00617, r_pos=r_pos, r_zupt=1e-6, P0=P0a
     )
@@ -220,8 +253,12 @@ def cold_start() -> tuple[float, float]:
         times = []
         for _ in range(2):
             t0 = time.perf_counter()
-            subprocess.run([exe, "run", str(path), "-o", str(Path(tmp) / "out.tum")], env=env, check=True,
-                           capture_output=True)  # fmt: skip
+            subprocess.run(
+                [exe, "run", str(path), "-o", str(Path(tmp) / "out.tum")],
+                env=env,
+                check=True,
+                capture_output=True,
+            )
             times.append(time.perf_counter() - t0)
         return times[0], times[1]
 
@@ -240,12 +277,14 @@ def write_ros2_bag(log: ImuLog, path: Path) -> None:
         stamp=ty["builtin_interfaces/msg/Time"](sec=1, nanosec=2), frame_id="imu"
     )
     msg = ty["sensor_msgs/msg/Imu"](
-        header=header, orientation=quat(x=0.0, y=0.0, z=0.0, w=1.0), orientation_covariance=cov,
+        header=header,
+        orientation=quat(x=0.0, y=0.0, z=0.0, w=1.0),
+        orientation_covariance=cov,
         angular_velocity=v3(x=sentinel[0], y=sentinel[1], z=sentinel[2]),
         angular_velocity_covariance=cov,
         linear_acceleration=v3(x=sentinel[3], y=sentinel[4], z=sentinel[5]),
         linear_acceleration_covariance=cov,
-    )  # fmt: skip
+    )
     raw = bytearray(store.serialize_cdr(msg, "sensor_msgs/msg/Imu"))
     offs = [raw.find(np.float64(v).tobytes()) for v in sentinel]
     stamp_off = raw.find(np.array([1, 2], dtype="<i4").tobytes())
@@ -300,15 +339,17 @@ def main() -> None:
     navigate(small, causal=True)  # compile / load the numba cache
     ref = reference_rate()
     fp = filterpy_rate()
-    staged_n = 100_000
-    staged = staged_n / median_time(lambda: navigate_staged(rest_motion_log(staged_n, seed=1)), 1)
+    staged_n = 20_000
+    staged = staged_n / median_time(lambda: navigate_oracle(rest_motion_log(staged_n, seed=1)), 1)
     print(f"numpy per-sample reference (both filter triples): {ref / 1e3:8.1f} k samples/s")
     if fp is None:
         print("filterpy: not installed (pip install -r bench/requirements.txt)")
     else:
-        print(f"filterpy KalmanFilter, one 3-state filter:       {fp / 1e3:8.1f} k samples/s "
-              f"(six per IMU sample: {fp / 6e3:.1f} k/s)")  # fmt: skip
-    print(f"staged numpy/scipy pipeline (navigate_staged):   {staged / 1e6:8.2f} M samples/s")
+        print(
+            f"filterpy KalmanFilter, one 3-state filter:       {fp / 1e3:8.1f} k samples/s "
+            f"(six per IMU sample: {fp / 6e3:.1f} k/s)"
+        )
+    print(f"staged numpy/scipy oracle (tests/oracles):       {staged / 1e3:8.1f} k samples/s")
     sizes = [100_000, 1_000_000] if args.quick else [100_000, 1_000_000, 10_000_000]
     for n in sizes:
         log = rest_motion_log(n, seed=1)
@@ -320,9 +361,14 @@ def main() -> None:
         t_causal = median_time(lambda lg=log: navigate(lg, causal=True), repeat)  # type: ignore[misc]
         nav_rate = n / t_nav
         vs_fp = f", x{nav_rate / (fp / 6):,.0f} vs filterpy (6 filters)" if fp else ""
-        print(f"  {'navigate(log)  [kf-zvc, offline]':36s} {rate(n, t_nav)}   "
-              f"x{nav_rate / ref:,.0f} vs numpy reference{vs_fp}")  # fmt: skip
+        print(
+            f"  {'navigate(log)  [kf-zvc, offline]':36s} {rate(n, t_nav)}   "
+            f"x{nav_rate / ref:,.0f} vs numpy reference{vs_fp}"
+        )
         print(f"  {'navigate(log, causal=True)':36s} {rate(n, t_causal)}")
+        for meth in ("raw", "lpf", "kf"):
+            t_m = median_time(lambda lg=log, mm=meth: navigate(lg, mm), repeat)  # type: ignore[misc]
+            print(f"  {f'navigate(log, {meth!r})':36s} {rate(n, t_m)}")
         print(f"  {'Navigator.update_many, 1000/chunk':36s} {streaming(log, 1000, 3) / 1e6:9.2f} M/s")
         print(f"  {'Navigator.update_many, 100k/chunk':36s} {streaming(log, 100_000, 3) / 1e6:9.2f} M/s")
         print(f"  peak memory during navigate(): {peak_memory_ratio(log):.2f} x the input arrays")

@@ -103,3 +103,40 @@ def test_cumulative_rotation_equals_sequential_product() -> None:
         r = r * Rotation.from_rotvec(v[k])
         np.testing.assert_allclose(got[k].as_matrix(), r.as_matrix(), atol=1e-12)
     np.testing.assert_allclose(got[0].as_matrix(), rot0.as_matrix(), atol=1e-15)
+
+
+def test_scalar_rotation_kernels_match_scipy() -> None:
+    """The numba steps the pipeline inlines (rotate_euler, rotate_rotvec, quat_*) against scipy (1e-12)."""
+    from scipy.spatial.transform import Rotation
+
+    from imunav.frames import (
+        euler_to_quat,
+        euler_to_rotation,
+        level_from_specific_force,
+        level_roll_pitch,
+        quat_mul_rotvec,
+        quat_rotate,
+        quat_to_euler,
+        rotate_euler,
+        rotate_rotvec,
+    )
+
+    rng = np.random.default_rng(11)
+    for _ in range(200):
+        e = rng.uniform(-np.pi, np.pi, 3) * np.array([1.0, 0.45, 1.0])
+        x = rng.normal(0.0, 5.0, 3)
+        v = rng.normal(0.0, rng.choice([1e-4, 1e-2, 1.0]), 3)  # both branches of the series
+        rot = euler_to_rotation(e)
+        s, c = np.sin(e), np.cos(e)
+        got = rotate_euler(s[0], c[0], s[1], c[1], s[2], c[2], *x)
+        np.testing.assert_allclose(got, rot.apply(x), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(
+            rotate_rotvec(*v, *x), Rotation.from_rotvec(v).apply(x), rtol=0, atol=1e-12
+        )
+        q = euler_to_quat(*e)
+        np.testing.assert_allclose(quat_rotate(*q, *x), rot.apply(x), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(quat_to_euler(*q), e, rtol=0, atol=1e-12)
+        q2 = quat_mul_rotvec(*q, *v)
+        want = (rot * Rotation.from_rotvec(v)).apply(x)
+        np.testing.assert_allclose(quat_rotate(*q2, *x), want, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(level_roll_pitch(*x), level_from_specific_force(x)[:2], rtol=0, atol=1e-15)

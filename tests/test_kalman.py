@@ -15,8 +15,8 @@ from imunav.kalman import (
     gyro_filter,
     gyro_noise,
 )
-from imunav.kalman.reference import accel_kf_reference, gyro_kf_reference
 from imunav.records import Calibration
+from oracles.kalman import accel_kf_reference, gyro_kf_reference
 
 
 def _calib(rng: np.random.Generator) -> Calibration:

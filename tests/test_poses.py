@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from imunav.bias import bias_knots, correct_accel_bias
 from imunav.calibrate import calibrate
 from imunav.pipeline import navigate
-from imunav.poses import correct_accel_bias
 from imunav.sim import SensorErrors, TriadErrors, simulate
 from imunav.stationary import detect_stationary
-from imunav.zvc import bias_knots
 
 BIAS = (0.05, -0.04, 0.03)
 ONLY_BIAS = SensorErrors(
@@ -61,7 +60,7 @@ def test_correction_removes_the_roll_error_a_bias_leaves() -> None:
     traj = navigate(log)
     err = abs(np.degrees(traj.euler_rad[-1, 0] - truth.euler_rad[-1, 0]))
     assert err < 0.05  # without the correction: ~0.2 deg
-    from imunav.pipeline import NavSettings
+    from imunav.settings import NavSettings
     from imunav.zvc import ZvcSettings
 
     plain = navigate(log, settings=NavSettings(zvc=ZvcSettings(pose_accel_bias=False)))

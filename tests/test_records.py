@@ -43,3 +43,31 @@ def test_trajectory_and_truth_validation() -> None:
     np.testing.assert_allclose(tr.quat_wxyz, [[1, 0, 0, 0]] * 3)
     with pytest.raises(RecordError, match="unit quaternions: row 1"):
         GroundTruth(t, z, quat_wxyz=np.array([[1, 0, 0, 0], [2, 0, 0, 0], [1, 0, 0, 0]], float))
+
+
+def test_records_own_their_arrays() -> None:
+    """Changing the caller's arrays after construction changes nothing in the record (failed before:
+    the records held read-only views of the caller's writeable arrays)."""
+    from imunav.records import Trajectory
+
+    t = np.arange(5.0)
+    g = np.zeros((5, 3))
+    a = np.zeros((5, 3))
+    log = ImuLog(t, g, a)
+    g[0, 0] = 7.0
+    t[1] = 0.5
+    a[:] = 1.0
+    assert log.gyro_b_radps[0, 0] == 0.0
+    assert log.t_s[1] == 1.0
+    assert not log.accel_b_mps2.any()
+    pos = np.zeros((5, 3))
+    mask = np.zeros(5, dtype=bool)
+    traj = Trajectory(log.t_s, pos, pos, pos, mask)
+    pos[2] = 3.0
+    mask[0] = True
+    assert not traj.pos_w_m.any()
+    assert not traj.stationary.any()
+    # arrays nothing can write to are shared, not copied (a record built from another record's)
+    again = ImuLog(log.t_s, log.gyro_b_radps, log.accel_b_mps2)
+    assert again.t_s is log.t_s
+    assert np.shares_memory(log.slice(1).t_s, log.t_s)

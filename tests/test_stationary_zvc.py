@@ -7,9 +7,10 @@ import pytest
 
 from helpers import static_log
 from imunav import ImuLog
+from imunav.bias import bias_knots, knot_bias
 from imunav.calibrate import calibrate
 from imunav.stationary import StationarySettings, detect_stationary, stationary_runs, thresholds
-from imunav.zvc import alg2_literal, detrend_velocity, gyro_bias_trend, integrate_velocity
+from imunav.zvc import alg2_params, alg2_state, alg2_step, detrend_kernel
 
 
 def _rest_move_rest() -> tuple[ImuLog, slice]:
@@ -55,12 +56,16 @@ def test_thresholds_derive_from_noise_or_are_given() -> None:
 
 
 def test_alg2_literal_adds_or_subtracts_mu0_by_moving_mean_sign() -> None:
-    x = np.array([[1.0], [1.0], [1.0], [-1.0], [-1.0], [-1.0], [-0.15]])
-    out = alg2_literal(x, np.array([0.2]), np.array([0.1]), window=2)
+    x = np.array([1.0, 1.0, 1.0, -1.0, -1.0, -1.0, -0.15])
+    params = alg2_params(np.array([0.2, 0.2, 0.2]), np.array([0.1, 0.1, 0.1]), 2)
+    state = alg2_state(2)
+    out = np.array([alg2_step(params, 0, state, 0, v, -v, 0.0) for v in x])
     # line 1: M_k is the mean of the two samples before k (none before k=0 -> 0, no change).
     # k=3 turns negative while the past was positive: mu0 is subtracted (-1.2), the literal
     # algorithm's lag; k=4 sees a zero mean (no change); k=6: -0.15 + 0.2 = 0.05 < th -> 0.
     np.testing.assert_allclose(out[:, 0], [1.0, 0.8, 0.8, -1.2, -1.0, -0.8, 0.0])
+    np.testing.assert_allclose(out[:, 1], -out[:, 0])  # channels are independent, sign by sign
+    np.testing.assert_array_equal(out[:, 2], 0.0)  # a zero channel stays in the dead band
 
 
 def test_detrending_removes_a_linear_velocity_drift_exactly() -> None:
@@ -71,9 +76,10 @@ def test_detrending_removes_a_linear_velocity_drift_exactly() -> None:
     true_vel[seg, 0] = np.sin(np.pi * (t[seg] - 2) / 4)  # back to zero at the stop
     drift = np.zeros_like(true_vel)
     drift[seg, :] = 0.05 * (t[seg, None] - t[seg][0] + 0.01) * np.array([1.0, -2.0, 0.5])
-    got = detrend_velocity(t, true_vel + drift, still)
+    got = true_vel + drift
+    pos = np.empty_like(got)
+    detrend_kernel(t, still, got, pos)
     np.testing.assert_allclose(got, true_vel, atol=1e-12)
-    pos = integrate_velocity(t, got)
     assert pos[-1, 0] == pytest.approx(8 / np.pi, rel=1e-4)  # integral of the half sine, trapezoid error
 
 
@@ -82,7 +88,12 @@ def test_gyro_bias_trend_is_linear_between_rest_periods() -> None:
     bias = 0.001 + 0.0002 * t
     gyro = np.stack([bias, -bias, np.zeros_like(t)], axis=1)
     still = (t < 2) | (t >= 8)
-    got = gyro_bias_trend(t, gyro, still, np.zeros(3), min_samples=10)
+    knot_t, knot_b = bias_knots(t, gyro, still, min_samples=10)
+    j, got = 0, np.empty((t.size, 3))
+    for k, tk in enumerate(t):
+        j, *b = knot_bias(knot_t, knot_b, j, tk)
+        got[k] = b
+    np.testing.assert_allclose(got[:, 0], np.interp(t, knot_t, knot_b[:, 0]), rtol=0, atol=1e-18)
     moving = ~still
     # in the gap the trend joins the end of the first period to the start of the last one
     t0, t1 = t[still][t[still] < 5][-1], t[still][t[still] > 5][0]

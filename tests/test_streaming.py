@@ -102,10 +102,61 @@ def test_bad_input_is_rejected() -> None:
         nav.update(log.t_s[11_000], np.array([np.nan, 0.0, 0.0]), log.accel_b_mps2[0])
     with pytest.raises(RecordError, match="shape"):
         nav.update_many(log.t_s[11_000:11_010], log.gyro_b_radps[:5], log.accel_b_mps2[:10])
-    # the rejected samples left no trace: the next good sample still matches batch
-    nav.update_many(log.t_s[11_000:], log.gyro_b_radps[11_000:], log.accel_b_mps2[11_000:])
     with pytest.raises(SettingsError):
-        Navigator("raw")
+        Navigator("no-such-method")
+
+
+def test_rejected_samples_leave_no_trace() -> None:
+    """After rejected updates the navigator gives exactly what it gives without them."""
+    log = rest_motion_log(12_000, seed=8)
+    ref = Navigator()
+    ref.update_many(log.t_s, log.gyro_b_radps, log.accel_b_mps2)
+    nav = Navigator()
+    nav.update_many(log.t_s[:11_000], log.gyro_b_radps[:11_000], log.accel_b_mps2[:11_000])
+    for bad in (
+        lambda: nav.update(log.t_s[100], log.gyro_b_radps[0], log.accel_b_mps2[0]),
+        lambda: nav.update(log.t_s[11_000], np.array([np.nan, 0.0, 0.0]), log.accel_b_mps2[0]),
+        lambda: nav.update(log.t_s[11_000], np.zeros(2), log.accel_b_mps2[0]),
+        lambda: nav.update_many(log.t_s[11_000:11_010], log.gyro_b_radps[:5], log.accel_b_mps2[:10]),
+    ):
+        with pytest.raises(RecordError):
+            bad()
+    a = nav.update_many(log.t_s[11_000:], log.gyro_b_radps[11_000:], log.accel_b_mps2[11_000:])
+    b = Navigator()
+    b.update_many(log.t_s[:11_000], log.gyro_b_radps[:11_000], log.accel_b_mps2[:11_000])
+    want = b.update_many(log.t_s[11_000:], log.gyro_b_radps[11_000:], log.accel_b_mps2[11_000:])
+    for f in FIELDS:
+        np.testing.assert_array_equal(getattr(a, f), getattr(want, f))
+
+
+@pytest.mark.parametrize(
+    "gyro",
+    [np.array([0.0, 0.0, 5.0])[:2], np.zeros(4), np.zeros((1, 3)), np.zeros((3, 1)), [0.0, 0.0], "abc", None],
+)
+def test_update_checks_shapes_before_and_after_calibration(gyro: object) -> None:
+    """A (2,) gyro made the kernel read the 8 bytes after it; a (4,) one was cut to (3,)."""
+    log = rest_motion_log(12_000, seed=8)
+    for n in (10, 11_000):  # while calibrating, and after
+        nav = Navigator()
+        nav.update_many(log.t_s[:n], log.gyro_b_radps[:n], log.accel_b_mps2[:n])
+        with pytest.raises(RecordError, match="gyro_b_radps"):
+            nav.update(log.t_s[n], gyro, log.accel_b_mps2[n])  # type: ignore[arg-type]
+        with pytest.raises(RecordError, match="accel_b_mps2"):
+            nav.update(log.t_s[n], log.gyro_b_radps[n], gyro)  # type: ignore[arg-type]
+
+
+def test_nan_while_calibrating_is_refused_at_once() -> None:
+    """A NaN before calibration was reported ~59 samples later, and then every update raised."""
+    log = rest_motion_log(12_000, seed=8)
+    nav = Navigator()
+    nav.update_many(log.t_s[:50], log.gyro_b_radps[:50], log.accel_b_mps2[:50])
+    with pytest.raises(RecordError, match="non-finite"):
+        nav.update(log.t_s[50], np.array([np.nan, 0.0, 0.0]), log.accel_b_mps2[50])
+    out = nav.update_many(log.t_s[50:], log.gyro_b_radps[50:], log.accel_b_mps2[50:])
+    assert out.calibrated[-1]
+    np.testing.assert_array_equal(
+        out.pos_w_m[-1], Navigator().update_many(log.t_s, log.gyro_b_radps, log.accel_b_mps2).pos_w_m[-1]
+    )
 
 
 def test_motion_at_the_start_raises_calibration_error() -> None:

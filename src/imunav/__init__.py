@@ -39,9 +39,10 @@ from imunav.errors import (
     UnitsError,
 )
 from imunav.evaluate import EvaluationReport, evaluate
-from imunav.pipeline import NavSettings, navigate
+from imunav.pipeline import navigate
 from imunav.readers import read, read_truth
 from imunav.records import Calibration, GroundTruth, ImuLog, Trajectory
+from imunav.settings import NavSettings
 from imunav.sim import SensorErrors, simulate
 from imunav.streaming import Navigator
 from imunav.writers import write, write_summary

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any, TypeVar, cast, overload
 
 import numba
+import numpy as np
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -67,3 +68,21 @@ def kernel(func: F | None = None, /, *, inline: str = "never") -> F | Callable[[
     if func is not None:
         return _compile(func, options)
     return lambda f: _compile(f, options)
+
+
+@kernel(inline="always")
+def fdiv(a: float, b: float) -> float:
+    """``a / b`` (IEEE, the same bits) without Python's ZeroDivisionError check.
+
+    Used in the per-sample code: the check's raise path keeps numba from pruning the reference
+    counting of the inlined state arrays, which then costs an atomic increment/decrement pair and
+    an opaque call (forcing every value through memory) per sample. A zero divisor gives inf/nan,
+    which the output records reject.
+    """
+    return np.divide(a, b)  # type: ignore[no-any-return]
+
+
+@kernel(inline="always")
+def ring_index(k: int, w: int) -> int:
+    """``k % w`` for k >= 0, w > 0, without the zero-divisor check (see :func:`fdiv`)."""
+    return np.remainder(k, w)  # type: ignore[no-any-return]

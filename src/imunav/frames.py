@@ -1,17 +1,21 @@
 """Rotations, Euler kinematics, levelling and gravity (paper eq. 1-3).
 
 Conventions are those of the package docstring: ``rot_wb = Rz(yaw) @ Ry(pitch) @ Rx(roll)``
-maps body vectors into the world frame; quaternions are (w, x, y, z). Rotations are done
-with :mod:`scipy.spatial.transform`; the scalar kernels in :mod:`imunav.kalman.kernels`
-evaluate the same matrix element-wise and are tested against these functions.
+maps body vectors into the world frame; quaternions are (w, x, y, z). Array rotations are done
+with :mod:`scipy.spatial.transform`; the scalar numba kernels at the end of this module
+(``rotate_euler``, ``rotate_rotvec``, ``quat_*``, ``level_roll_pitch``) are what the pipeline's
+per-sample steps call, and are tested against the scipy functions above them.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
+from imunav._numba import fdiv, kernel
 from imunav._types import FloatArray
 
 #: Standard gravity, m/s^2; the pipeline uses the local magnitude measured at rest instead.
@@ -133,3 +137,115 @@ def midpoint_rotation(euler_rad: ArrayLike, rate_b_radps: ArrayLike, t_s: ArrayL
     dt = np.diff(t)
     prev = euler_to_rotation(e[:-1]) * Rotation.from_rotvec(0.5 * w[1:] * dt[:, None])
     return Rotation.concatenate([euler_to_rotation(e[:1]), prev])
+
+
+# ---- scalar kernels (numba, inlined into the pipeline's per-sample steps) ----------------------
+
+
+@kernel(inline="always")
+def rotate_euler(
+    sr: float, cr: float, sp: float, cp: float, sy: float, cy: float, x0: float, x1: float, x2: float
+) -> tuple[float, float, float]:
+    """``Rz(yaw) Ry(pitch) Rx(roll) @ x`` from the angles' sines and cosines (paper eq. 3, corrected)."""
+    y1 = cr * x1 - sr * x2
+    y2 = sr * x1 + cr * x2
+    z0 = cp * x0 + sp * y2
+    z2 = -sp * x0 + cp * y2
+    return cy * z0 - sy * y1, sy * z0 + cy * y1, z2
+
+
+_I6, _I12, _I20, _I30, _I42, _I56, _I72, _I90 = (1.0 / d for d in (6, 12, 20, 30, 42, 56, 72, 90))
+
+
+@kernel(inline="always")
+def rotate_rotvec(
+    v0: float, v1: float, v2: float, x0: float, x1: float, x2: float
+) -> tuple[float, float, float]:
+    """``exp([v]x) @ x`` (Rodrigues), series-expanded for small angles (error < 1e-22 there)."""
+    th2 = v0 * v0 + v1 * v1 + v2 * v2
+    if th2 < 1e-4:  # (multiplications by the reciprocals: a division costs ~4x a product)
+        a = 1.0 - th2 * _I6 * (1.0 - th2 * _I20 * (1.0 - th2 * _I42 * (1.0 - th2 * _I72)))
+        b = 0.5 * (1.0 - th2 * _I12 * (1.0 - th2 * _I30 * (1.0 - th2 * _I56 * (1.0 - th2 * _I90))))
+    else:
+        th = math.sqrt(th2)
+        a = fdiv(math.sin(th), th)
+        b = fdiv(1.0 - math.cos(th), th2)
+    c0 = v1 * x2 - v2 * x1
+    c1 = v2 * x0 - v0 * x2
+    c2 = v0 * x1 - v1 * x0
+    d0 = v1 * c2 - v2 * c1
+    d1 = v2 * c0 - v0 * c2
+    d2 = v0 * c1 - v1 * c0
+    return x0 + a * c0 + b * d0, x1 + a * c1 + b * d1, x2 + a * c2 + b * d2
+
+
+@kernel(inline="always")
+def level_roll_pitch(f0: float, f1: float, f2: float) -> tuple[float, float]:
+    """Roll, pitch that make the specific force point up (:func:`level_from_specific_force`)."""
+    return math.atan2(f1, f2), math.atan2(-f0, math.hypot(f1, f2))
+
+
+# cos(th / 2) = 1 + Q2 th^2 + Q4 th^4 + Q6 th^6, sin(th / 2) / th = 1/2 + R2 th^2 + R4 th^4 + R6 th^6
+_Q2, _Q4, _Q6 = -1.0 / 8.0, 1.0 / 384.0, -1.0 / 46080.0
+_R2, _R4, _R6 = -1.0 / 48.0, 1.0 / 3840.0, -1.0 / 645120.0
+
+
+@kernel(inline="always")
+def quat_mul_rotvec(
+    qw: float, qx: float, qy: float, qz: float, v0: float, v1: float, v2: float
+) -> tuple[float, float, float, float]:
+    """``q * exp(v / 2)``: the body-frame rotation increment ``v`` (rad) applied to q (w, x, y, z)."""
+    th2 = v0 * v0 + v1 * v1 + v2 * v2
+    if th2 < 1e-4:  # series in th^2 (truncation < 1e-21): no sqrt, sin, cos, division
+        c = 1.0 + th2 * (_Q2 + th2 * (_Q4 + th2 * _Q6))
+        sc = 0.5 + th2 * (_R2 + th2 * (_R4 + th2 * _R6))
+    else:
+        th = math.sqrt(th2)
+        c = math.cos(0.5 * th)
+        sc = fdiv(math.sin(0.5 * th), th)
+    dw, dx, dy, dz = c, sc * v0, sc * v1, sc * v2
+    return (
+        qw * dw - qx * dx - qy * dy - qz * dz,
+        qw * dx + qx * dw + qy * dz - qz * dy,
+        qw * dy - qx * dz + qy * dw + qz * dx,
+        qw * dz + qx * dy - qy * dx + qz * dw,
+    )
+
+
+@kernel(inline="always")
+def quat_rotate(
+    qw: float, qx: float, qy: float, qz: float, x0: float, x1: float, x2: float
+) -> tuple[float, float, float]:
+    """``R(q) @ x`` for a unit quaternion (w, x, y, z): x + 2 w (u x x) + 2 u x (u x x), u = (qx, qy, qz)."""
+    t0 = 2.0 * (qy * x2 - qz * x1)
+    t1 = 2.0 * (qz * x0 - qx * x2)
+    t2 = 2.0 * (qx * x1 - qy * x0)
+    return (
+        x0 + qw * t0 + (qy * t2 - qz * t1),
+        x1 + qw * t1 + (qz * t0 - qx * t2),
+        x2 + qw * t2 + (qx * t1 - qy * t0),
+    )
+
+
+@kernel(inline="always")
+def quat_to_euler(qw: float, qx: float, qy: float, qz: float) -> tuple[float, float, float]:
+    """(roll, pitch, yaw) of the unit quaternion (w, x, y, z) of ``rot_wb = Rz Ry Rx``."""
+    roll = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
+    sp = 2.0 * (qw * qy - qz * qx)
+    pitch = math.asin(min(1.0, max(-1.0, sp)))
+    yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    return roll, pitch, yaw
+
+
+@kernel(inline="always")
+def euler_to_quat(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
+    """Unit quaternion (w, x, y, z) of ``Rz(yaw) Ry(pitch) Rx(roll)``."""
+    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
+    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
+    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
+    return (
+        cy * cp * cr + sy * sp * sr,
+        cy * cp * sr - sy * sp * cr,
+        cy * sp * cr + sy * cp * sr,
+        sy * cp * cr - cy * sp * sr,
+    )

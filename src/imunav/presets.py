@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 from imunav.errors import SettingsError
-from imunav.pipeline import NavSettings
+from imunav.settings import NavSettings
 from imunav.stationary import StationarySettings
 from imunav.zvc import ZvcSettings
 

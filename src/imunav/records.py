@@ -1,8 +1,10 @@
 """Frozen, validated data records: :class:`ImuLog`, :class:`Calibration`, :class:`Trajectory`.
 
 Records check shapes, dtype, finiteness and monotonic time when they are built and say
-what they got. Arrays are stored as read-only float64 (or bool) views; an input array is
-never modified (a copy is made only when a conversion is needed).
+what they got. Records own their data: arrays are stored read-only, and an input array that
+anything else could still write to (the caller's array, or a view of one) is copied, so changing
+it after construction never changes a record. An array nothing can write to (another record's,
+or one handed over with :func:`hand_over`) is shared without a copy.
 """
 
 from __future__ import annotations
@@ -15,15 +17,58 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from imunav._types import BoolArray as BoolArray  # re-exported: older imports name records
-from imunav._types import FloatArray as FloatArray
+from imunav._types import BoolArray, FloatArray
 from imunav.errors import RecordError
+
+__all__ = [
+    "BoolArray",
+    "Calibration",
+    "FloatArray",
+    "GroundTruth",
+    "ImuLog",
+    "Trajectory",
+    "as_mask",
+    "as_time_series",
+    "as_vector_series",
+    "hand_over",
+]
 
 
 def _frozen(arr: NDArray[Any]) -> NDArray[Any]:
     view = arr.view()
     view.flags.writeable = False
     return view
+
+
+def hand_over(arr: NDArray[Any]) -> NDArray[Any]:
+    """Make ``arr`` read-only so a record can take it without a copy (the producer's promise).
+
+    For code that allocated ``arr`` itself and will not write to it again (the pipeline's
+    outputs, a reader's parsed columns). Returns ``arr``.
+    """
+    arr.flags.writeable = False
+    return arr
+
+
+def _nothing_writes(arr: NDArray[Any]) -> bool:
+    """True when no array in ``arr``'s base chain is writeable and it ends in memory nobody can change."""
+    base: Any = arr
+    while isinstance(base, np.ndarray):
+        if base.flags.writeable:
+            return False
+        base = base.base
+    return base is None or isinstance(base, bytes)
+
+
+def _owned(value: ArrayLike, arr: NDArray[Any]) -> NDArray[Any]:
+    """``arr`` (``value`` converted) as a read-only array that only the record can reach."""
+    shared = isinstance(value, np.ndarray) and np.may_share_memory(arr, value)
+    if shared and _nothing_writes(arr):
+        return arr
+    if shared:
+        arr = arr.copy()
+    arr.flags.writeable = False  # a fresh array: only the record holds it
+    return arr
 
 
 def as_vector_series(name: str, value: ArrayLike, n: int | None = None) -> FloatArray:
@@ -34,7 +79,7 @@ def as_vector_series(name: str, value: ArrayLike, n: int | None = None) -> Float
     if n is not None and arr.shape[0] != n:
         raise RecordError(f"expected {name} of shape ({n}, 3) to match the time stamps, got {arr.shape}")
     _check_finite(name, arr)
-    return _frozen(arr)
+    return _owned(value, arr)
 
 
 def as_time_series(name: str, value: ArrayLike, *, strictly_increasing: bool = True) -> FloatArray:
@@ -51,7 +96,7 @@ def as_time_series(name: str, value: ArrayLike, *, strictly_increasing: bool = T
                 f"{name} must be strictly increasing: sample {k} has t={float(arr[k])}"
                 f" after t={float(arr[k - 1])}"
             )
-    return _frozen(arr)
+    return _owned(value, arr)
 
 
 def as_mask(name: str, value: ArrayLike, n: int) -> BoolArray:
@@ -61,7 +106,7 @@ def as_mask(name: str, value: ArrayLike, n: int) -> BoolArray:
         raise RecordError(f"expected {name} of shape ({n},), got {arr.shape}")
     if arr.dtype != np.bool_:
         raise RecordError(f"expected {name} of dtype bool, got {arr.dtype}")
-    return _frozen(arr)
+    return _owned(value, arr)
 
 
 def _check_finite(name: str, arr: FloatArray) -> None:
@@ -173,7 +218,7 @@ class Calibration:
             if arr.shape != (3,):
                 raise RecordError(f"expected {name} of shape (3,), got {arr.shape}")
             _check_finite(name, arr)
-            object.__setattr__(self, name, _frozen(arr))
+            object.__setattr__(self, name, _owned(getattr(self, name), arr))
         if not (self.stop_s > self.start_s):
             raise RecordError(f"static period must have stop_s > start_s, got {self.start_s}..{self.stop_s}")
         if not np.isfinite(self.gravity_mps2) or self.gravity_mps2 <= 0:
@@ -216,6 +261,10 @@ class Trajectory:
         Gyro bias the method used at each sample (calibration plus what the filters learnt).
     accel_bias_w_mps2 : (n, 3), optional
         Accelerometer bias state of the per-axis filters (world frame), where the method has one.
+    compensated_rate_b_radps, compensated_accel_w_mps2 : (n, 3), optional
+        What the filters (or the integrator) integrated: the body rate, rad/s, and the
+        gravity-free world acceleration, m/s^2, less the filters' own bias states
+        (``navigate(..., intermediates=True)``; the paper's Fig. 3-4).
     calibration : Calibration, optional
     meta : mapping
     """
@@ -228,6 +277,8 @@ class Trajectory:
     method: str = "kf-zvc"
     gyro_bias_b_radps: FloatArray | None = None
     accel_bias_w_mps2: FloatArray | None = None
+    compensated_rate_b_radps: FloatArray | None = None
+    compensated_accel_w_mps2: FloatArray | None = None
     calibration: Calibration | None = None
     meta: Mapping[str, Any] = field(default_factory=dict)
 
@@ -237,7 +288,12 @@ class Trajectory:
         object.__setattr__(self, "t_s", t_s)
         for name in ("pos_w_m", "vel_w_mps", "euler_rad"):
             object.__setattr__(self, name, as_vector_series(name, getattr(self, name), n))
-        for name in ("gyro_bias_b_radps", "accel_bias_w_mps2"):
+        for name in (
+            "gyro_bias_b_radps",
+            "accel_bias_w_mps2",
+            "compensated_rate_b_radps",
+            "compensated_accel_w_mps2",
+        ):
             if getattr(self, name) is not None:
                 object.__setattr__(self, name, as_vector_series(name, getattr(self, name), n))
         object.__setattr__(self, "stationary", as_mask("stationary", self.stationary, n))

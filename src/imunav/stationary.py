@@ -12,12 +12,21 @@ bias-corrected gyro and the window mean of |specific force| - g are tested too. 
 the paper's test alone.
 
 Windows are in seconds (converted with the median sample step) so detection works at any rate.
-``centered=False`` gives the causal (trailing-window) detector that streaming uses; the offline
-detector is the same mask shifted back by half a window.
+
+One implementation: the detector is a scalar numba step (:func:`detect_step`) over a ring buffer
+of the last ``w`` samples, with its thresholds in a small parameter array
+(:func:`detector_params`) and its running sums in a state array (:func:`detector_state`). The
+pipeline calls the step per sample; :func:`detect_stationary` is its batch form. The trailing
+(causal) mask at sample k uses the min(k + 1, w) samples up to k; the offline mask is that mask
+moved back by w // 2 (centred windows; the first samples take the first full window's value),
+and at-rest runs shorter than ``min_stationary_s`` become motion. Causally a sample is at rest
+once the last ``min_stationary_s`` all were (:func:`onset_step`). The plain numpy version of these
+rules is the test oracle (``tests/oracles``).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
@@ -25,9 +34,11 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from imunav._numba import kernel
+from imunav._numba import fdiv, kernel, ring_index
+from imunav._types import BoolArray, FloatArray
 from imunav.errors import SettingsError
-from imunav.records import BoolArray, Calibration, FloatArray
+from imunav.frames import level_roll_pitch
+from imunav.records import Calibration
 
 
 @dataclass(frozen=True)
@@ -144,56 +155,210 @@ def thresholds(calib: Calibration, settings: StationarySettings) -> Thresholds:
     return Thresholds(g_std_th, a_std_th, g_mean_th, a_norm_th)
 
 
-@kernel
-def rolling_mean_var(x: NDArray[np.float64], window: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Trailing-window mean and (population) variance of each column of ``x`` (n, m).
+# ---- the detector: parameters, state, scalar step -----------------------------------------------
 
-    Sample k uses samples max(0, k - window + 1) .. k. Running sums are recomputed from scratch
-    every ``window`` samples' worth of a block to keep round-off bounded on long logs.
+#: Parameter layout: std thresholds (gyro 3, accel 3), their squares x (1 - eps) and x (1 + eps),
+#: gyro mean thresholds (3), the |f| - g threshold, mu_0 (3), mean specific force (3), gravity,
+#: window (samples), and 1.0 when the window-mean tests are on (``detector="std+mean"``).
+DP_TH, DP_TH2LO, DP_TH2HI, DP_THMEAN, DP_THNORM = 0, 6, 12, 18, 21
+DP_MU0, DP_AMEAN, DP_GRAV, DP_W, DP_STDMEAN = 22, 25, 28, 29, 30
+DETECTOR_PARAMS_SIZE = 31
+#: State layout: samples seen, running sums (7), sums of squares (7), then the ring (w x 7).
+DS_K, DS_S, DS_S2, DS_RING = 0, 1, 8, 15
+N_SIGNALS = 7
+#: Relative margin of the squared thresholds inside which the exact sqrt comparison is made.
+TH_EPS = 1e-9
+#: Running sums are re-summed from the window every this many samples (bounded round-off).
+RESUM = 4096
+
+
+def detector_params(calib: Calibration, settings: StationarySettings, window: int) -> FloatArray:
+    """The detector's parameter array for a window of ``window`` samples."""
+    th = thresholds(calib, settings)
+    std_th = np.concatenate((th.gyro_std_radps, th.accel_std_mps2))
+    dp = np.zeros(DETECTOR_PARAMS_SIZE)
+    dp[DP_TH : DP_TH + 6] = std_th
+    dp[DP_TH2LO : DP_TH2LO + 6] = std_th * std_th * (1.0 - TH_EPS)
+    dp[DP_TH2HI : DP_TH2HI + 6] = std_th * std_th * (1.0 + TH_EPS)
+    dp[DP_THMEAN : DP_THMEAN + 3] = th.gyro_mean_radps
+    dp[DP_THNORM] = th.accel_norm_mps2
+    dp[DP_MU0 : DP_MU0 + 3] = calib.gyro_bias_b_radps
+    dp[DP_AMEAN : DP_AMEAN + 3] = calib.accel_mean_b_mps2
+    dp[DP_GRAV] = calib.gravity_mps2
+    dp[DP_W] = window
+    dp[DP_STDMEAN] = 1.0 if settings.detector == "std+mean" else 0.0
+    return dp
+
+
+def detector_state(window: int) -> FloatArray:
+    """The detector's state before the first sample (empty window of ``window`` samples)."""
+    return np.zeros(DS_RING + N_SIGNALS * window)
+
+
+@kernel(inline="always")
+def _below(dp: NDArray[np.float64], po: int, i: int, var: float) -> bool:
+    """sqrt(var) < threshold i, exactly, taking the sqrt only next to the threshold."""
+    lo = dp[po + DP_TH2LO + i]
+    hi = dp[po + DP_TH2HI + i]
+    th = dp[po + DP_TH + i]
+    if var < lo:
+        return True
+    if var > hi:
+        return False
+    return bool(math.sqrt(var) < th)
+
+
+@kernel(inline="always")
+def detect_step(
+    dp: NDArray[np.float64],
+    po: int,
+    ds: NDArray[np.float64],
+    so: int,
+    g0: float,
+    g1: float,
+    g2: float,
+    f0: float,
+    f1: float,
+    f2: float,
+) -> bool:
+    """Push one raw sample (gyro rad/s, specific force m/s^2) in; True when the trailing window is at rest.
+
+    Paper Alg. 1 lines 3-8 (windowed std below the threshold, per axis), plus the window means of
+    the bias-corrected gyro and of |f| - g when ``DP_STDMEAN`` is set. The signals are centred on
+    the static period's mean so the running sums stay small.
     """
-    n, m = x.shape
-    mean = np.empty((n, m))
-    var = np.empty((n, m))
-    for j in range(m):
-        s = 0.0
-        s2 = 0.0
-        for k in range(n):
-            v = x[k, j]
-            s += v
-            s2 += v * v
-            if k >= window:
-                old = x[k - window, j]
-                s -= old
-                s2 -= old * old
-            if k % 4096 == 4095:  # re-sum to bound accumulated round-off
-                lo = max(0, k - window + 1)
-                s = 0.0
-                s2 = 0.0
-                for i in range(lo, k + 1):
-                    s += x[i, j]
-                    s2 += x[i, j] * x[i, j]
-            cnt = min(k + 1, window)
-            mu = s / cnt
-            mean[k, j] = mu
-            var[k, j] = max(s2 / cnt - mu * mu, 0.0)
-    return mean, var
+    # (parameters read into locals unconditionally: see imunav.pipeline._sample)
+    w = int(dp[po + DP_W])
+    std_mean = dp[po + DP_STDMEAN] > 0.0
+    th_norm = dp[po + DP_THNORM]
+    k = int(ds[so + DS_K])
+    ds[so + DS_K] = k + 1
+    slot = DS_RING + N_SIGNALS * ring_index(k, w)
+    x0 = g0 - dp[po + DP_MU0]
+    x1 = g1 - dp[po + DP_MU0 + 1]
+    x2 = g2 - dp[po + DP_MU0 + 2]
+    x3 = f0 - dp[po + DP_AMEAN]
+    x4 = f1 - dp[po + DP_AMEAN + 1]
+    x5 = f2 - dp[po + DP_AMEAN + 2]
+    x6 = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2) - dp[po + DP_GRAV]
+    cnt = float(min(k + 1, w))
+    still = True
+    for j in range(N_SIGNALS):
+        v = x0
+        if j == 1:
+            v = x1
+        elif j == 2:
+            v = x2
+        elif j == 3:
+            v = x3
+        elif j == 4:
+            v = x4
+        elif j == 5:
+            v = x5
+        elif j == 6:
+            v = x6
+        s = ds[so + DS_S + j] + v
+        s2 = ds[so + DS_S2 + j] + v * v
+        if k >= w:
+            old = ds[so + slot + j]
+            s -= old
+            s2 -= old * old
+        ds[so + slot + j] = v
+        if k % RESUM == RESUM - 1:  # re-sum to bound accumulated round-off
+            s = 0.0
+            s2 = 0.0
+            for i in range(max(0, k - w + 1), k + 1):
+                x = ds[so + DS_RING + N_SIGNALS * ring_index(i, w) + j]
+                s += x
+                s2 += x * x
+        ds[so + DS_S + j] = s
+        ds[so + DS_S2 + j] = s2
+        if still:
+            mu = fdiv(s, cnt)
+            if j < 6:
+                still = _below(dp, po, j, max(fdiv(s2, cnt) - mu * mu, 0.0))
+                th_mean = dp[po + DP_THMEAN + min(j, 2)]
+                if still and j < 3 and std_mean:
+                    still = abs(mu) < th_mean
+            elif std_mean:
+                still = abs(mu) < th_norm
+    return still
 
 
-def _remove_short_runs(mask: BoolArray, min_len: int) -> BoolArray:
-    """Offline: set True runs shorter than ``min_len`` samples to False."""
-    out = mask.copy()
-    for start, stop in stationary_runs(mask):
-        if stop - start < min_len:
-            out[start:stop] = False
-    return out
+@kernel(inline="always")
+def onset_step(run: float, in_static: bool, raw: bool, min_len: float) -> tuple[float, bool]:
+    """Causal onset rule: (samples at rest in a row, at rest) after one sample.
+
+    A sample is at rest when the last ``min_len`` samples all were (static-period samples count,
+    and are at rest themselves).
+    """
+    run = run + 1.0 if (in_static or raw) else 0.0
+    return run, in_static or (raw and run >= min_len)
 
 
-def _delay_onset(mask: BoolArray, min_len: int) -> BoolArray:
-    """Causal: a sample is at rest only once the last ``min_len`` samples all were."""
-    out = mask.copy()
-    for start, stop in stationary_runs(mask):
-        out[start : min(stop, start + min_len - 1)] = False
-    return out
+@kernel
+def detect_kernel(
+    gyro_b: NDArray[np.float64],
+    accel_b: NDArray[np.float64],
+    dp: NDArray[np.float64],
+    ds: NDArray[np.float64],
+    raw_out: NDArray[np.bool_],
+) -> None:
+    """The trailing-window mask of a whole log (``detect_step`` per sample)."""
+    for k in range(gyro_b.shape[0]):
+        raw_out[k] = detect_step(
+            dp,
+            0,
+            ds,
+            0,
+            gyro_b[k, 0],
+            gyro_b[k, 1],
+            gyro_b[k, 2],
+            accel_b[k, 0],
+            accel_b[k, 1],
+            accel_b[k, 2],
+        )
+
+
+@kernel
+def centre_mask_kernel(
+    raw: NDArray[np.bool_], w: int, min_len: int, cal_hi: int, out: NDArray[np.bool_]
+) -> None:
+    """Offline mask from the trailing one: moved back by w // 2, short runs removed, [0, cal_hi) at rest.
+
+    The first short windows take the first full window's value; the end repeats the last value;
+    at-rest runs shorter than ``min_len`` samples become motion.
+    """
+    n = raw.shape[0]
+    shift = w // 2
+    first = raw[w - 1] if n >= w else False
+    for k in range(n):
+        j = min(k + shift, n - 1)
+        out[k] = first if j < w - 1 else raw[j]
+    k = 0
+    while k < n:
+        if out[k]:
+            a = k
+            while k < n and out[k]:
+                k += 1
+            if k - a < min_len:
+                out[a:k] = False
+        else:
+            k += 1
+    out[: min(cal_hi, n)] = True
+
+
+@kernel
+def onset_mask_kernel(raw: NDArray[np.bool_], min_len: int, cal_hi: int, out: NDArray[np.bool_]) -> None:
+    """Causal mask from the trailing one (:func:`onset_step` per sample)."""
+    run = 0.0
+    for k in range(raw.shape[0]):
+        run, out[k] = onset_step(run, k < cal_hi, raw[k], float(min_len))
+
+
+def min_run_samples(t_s: FloatArray, settings: StationarySettings) -> int:
+    """``min_stationary_s`` in samples at the log's median step (at least 1)."""
+    return max(1, steps_from_median(t_s, lambda dt: round(settings.min_stationary_s / dt)))
 
 
 def detect_stationary(
@@ -215,51 +380,76 @@ def detect_stationary(
     calib : the static calibration (noise levels, bias, gravity)
     settings : detector settings
     centered : bool
-        True (offline): window centred on each sample. False (causal): trailing window.
+        True (offline): windows centred on each sample, short runs removed. False (causal):
+        trailing windows and the onset delay.
 
     Returns
     -------
     (n,) bool, True where at rest.
     """
     w = window_samples(t_s, settings.window_s)
-    th = thresholds(calib, settings)
-    centred_signals = np.empty((t_s.size, 7))
-    centred_signals[:, 0:3] = gyro_b_radps - calib.gyro_bias_b_radps
-    centred_signals[:, 3:6] = accel_b_mps2 - calib.accel_mean_b_mps2
-    centred_signals[:, 6] = np.linalg.norm(accel_b_mps2, axis=1) - calib.gravity_mps2
-    mean, var = rolling_mean_var(centred_signals, w)
-    std = np.sqrt(var)
-    still = np.all(std[:, 0:3] < th.gyro_std_radps, axis=1) & np.all(std[:, 3:6] < th.accel_std_mps2, axis=1)
-    if settings.detector == "std+mean":
-        still &= np.all(np.abs(mean[:, 0:3]) < th.gyro_mean_radps, axis=1)
-        still &= np.abs(mean[:, 6]) < th.accel_norm_mps2
-    still[: w - 1] = (
-        still[w - 1] if t_s.size >= w else False
-    )  # first windows are short: use the first full one
+    min_len = min_run_samples(t_s, settings)
+    n = t_s.size
+    raw = np.empty(n, dtype=np.bool_)
+    detect_kernel(
+        np.ascontiguousarray(gyro_b_radps),
+        np.ascontiguousarray(accel_b_mps2),
+        detector_params(calib, settings, w),
+        detector_state(w),
+        raw,
+    )
+    out = np.empty(n, dtype=np.bool_)
     if centered:
-        shift = w // 2
-        still = np.concatenate((still[shift:], np.repeat(still[-1:], shift)))
-    min_len = max(1, round(settings.min_stationary_s / float(np.median(np.diff(t_s)))))
-    return _remove_short_runs(still, min_len) if centered else _delay_onset(still, min_len)
+        centre_mask_kernel(raw, w, min_len, 0, out)
+    else:
+        onset_mask_kernel(raw, min_len, 0, out)
+    return out
+
+
+# ---- stationary runs ----------------------------------------------------------------------------
+
+
+@kernel
+def run_bounds(mask: NDArray[np.bool_]) -> NDArray[np.int64]:
+    """(start, stop) of the True runs of ``mask`` as an (m, 2) array (stop exclusive)."""
+    n = mask.shape[0]
+    m = 0
+    for k in range(n):
+        if mask[k] and (k == 0 or not mask[k - 1]):
+            m += 1
+    out = np.empty((m, 2), dtype=np.int64)
+    i = 0
+    for k in range(n):
+        if mask[k] and (k == 0 or not mask[k - 1]):
+            out[i, 0] = k
+        if mask[k] and (k == n - 1 or not mask[k + 1]):
+            out[i, 1] = k + 1
+            i += 1
+    return out
 
 
 def stationary_runs(mask: BoolArray) -> list[tuple[int, int]]:
     """(start, stop) index pairs of the True runs of ``mask`` (stop exclusive)."""
-    padded = np.concatenate(([False], mask, [False]))
-    edges = np.flatnonzero(np.diff(padded.astype(np.int8)))
-    return [(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+    return [(int(a), int(b)) for a, b in run_bounds(np.ascontiguousarray(mask, dtype=np.bool_))]
 
 
-def run_means(x: FloatArray, stationary: BoolArray, *, causal: bool) -> FloatArray:
-    """Mean of ``x`` (n, m) over each stationary run: the whole run (offline) or the run so far (causal).
+@kernel
+def run_tilts(accel_b: NDArray[np.float64], runs: NDArray[np.int64]) -> NDArray[np.float64]:
+    """Roll, pitch (m, 2) of the mean specific force of each run (the gravity direction at rest).
 
-    Zero outside the runs. Used for the gravity direction measured while at rest: a window that
-    crosses the run's edge would take the start or end of a motion's acceleration for tilt.
+    The whole run's mean: a window crossing the run's edge would take the start or end of a
+    motion's acceleration for tilt.
     """
-    out = np.zeros_like(x)
-    for a, b in stationary_runs(stationary):
-        if causal:
-            out[a:b] = np.cumsum(x[a:b], axis=0) / np.arange(1, b - a + 1)[:, None]
-        else:
-            out[a:b] = x[a:b].mean(axis=0)
+    out = np.empty((runs.shape[0], 2))
+    for r in range(runs.shape[0]):
+        a, b = runs[r, 0], runs[r, 1]
+        s0 = 0.0
+        s1 = 0.0
+        s2 = 0.0
+        for k in range(a, b):
+            s0 += accel_b[k, 0]
+            s1 += accel_b[k, 1]
+            s2 += accel_b[k, 2]
+        cnt = float(b - a)
+        out[r, 0], out[r, 1] = level_roll_pitch(s0 / cnt, s1 / cnt, s2 / cnt)
     return out

@@ -29,20 +29,48 @@ differ from the batch one (the batch rule sizes its window from the whole log).
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from imunav import fastpath
+from imunav import pipeline
+from imunav._types import BoolArray, FloatArray
 from imunav.calibrate import StaticSettings, calibrate, find_static_period
 from imunav.errors import RecordError, SettingsError
 from imunav.methods import DEFAULT_METHOD, get_method
-from imunav.pipeline import NavSettings
-from imunav.records import BoolArray, Calibration, FloatArray, ImuLog
+from imunav.records import Calibration, ImuLog
+from imunav.settings import NavSettings
 from imunav.stationary import window_samples
 
 __all__ = ["NavChunk", "NavState", "Navigator"]
+
+
+def _scalar_time(t_s: object) -> float:
+    """A sample time as a float, or RecordError."""
+    try:
+        return float(t_s)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise RecordError(f"expected t_s as a number of seconds, got {t_s!r}") from None
+
+
+def _vector3(name: str, value: ArrayLike) -> FloatArray:
+    """``value`` as a contiguous float64 (3,) array, or RecordError naming what was received."""
+    if (
+        type(value) is np.ndarray
+        and value.dtype == np.float64
+        and value.shape == (3,)
+        and value.flags.c_contiguous
+    ):
+        return value
+    try:
+        arr = np.ascontiguousarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise RecordError(f"expected {name} as 3 numbers, got {value!r}") from None
+    if arr.shape != (3,):
+        raise RecordError(f"expected {name} of shape (3,), got shape {arr.shape}")
+    return arr
 
 
 class NavState(NamedTuple):
@@ -100,8 +128,8 @@ class Navigator:
 
     Parameters
     ----------
-    method : {"kf-zvc", "kf"}
-        The kf methods of :func:`imunav.pipeline.navigate` (ZVC mode "zupt", no low-pass).
+    method : str
+        Any method of :func:`imunav.pipeline.navigate` (see :mod:`imunav.methods`).
     settings : NavSettings, optional
     check_every : int, optional
         While calibrating, how many samples pass between two checks of the static-period rule
@@ -123,10 +151,6 @@ class Navigator:
     ) -> None:
         self._method = get_method(method)
         self._settings = settings or NavSettings()
-        if not self._method.kalman or self._method.lowpass or self._settings.zvc.mode != "zupt":
-            raise SettingsError(
-                f"the streaming navigator runs the kf methods in ZVC mode 'zupt', got {method!r}"
-            )
         if check_every is not None and check_every < 1:
             raise SettingsError(f"check_every must be >= 1, got {check_every}")
         self._check_every = check_every
@@ -138,6 +162,8 @@ class Navigator:
         self._next_check = 0
         self._t_last = -np.inf
         self._state: FloatArray | None = None
+        self._out: FloatArray = np.zeros(9)
+        self._token: FloatArray = np.empty(0)
         self._calibration: Calibration | None = None
         self._backfill: NavChunk | None = None
 
@@ -158,21 +184,21 @@ class Navigator:
         return self._backfill
 
     def update(self, t_s: float, gyro_b_radps: ArrayLike, accel_b_mps2: ArrayLike) -> NavState:
-        """Process one sample: time (s), body rate (3,) rad/s, specific force (3,) m/s^2."""
-        t = float(t_s)
+        """Process one sample: time (s), body rate (3,) rad/s, specific force (3,) m/s^2.
+
+        Raises RecordError (and leaves the navigator as it was) for a time that does not
+        increase, a shape other than (3,), or a non-finite value.
+        """
+        t = _scalar_time(t_s)
+        gyro = _vector3("gyro_b_radps", gyro_b_radps)
+        accel = _vector3("accel_b_mps2", accel_b_mps2)
         if not t > self._t_last:
             raise RecordError(f"t_s must be strictly increasing: got t={t} after t={self._t_last}")
-        gyro = (
-            gyro_b_radps if type(gyro_b_radps) is np.ndarray else np.asarray(gyro_b_radps, dtype=np.float64)
-        )
-        accel = (
-            accel_b_mps2 if type(accel_b_mps2) is np.ndarray else np.asarray(accel_b_mps2, dtype=np.float64)
-        )
+        if not (math.isfinite(t) and np.all(np.isfinite(gyro)) and np.all(np.isfinite(accel))):
+            raise RecordError(f"non-finite sample at t={t}: gyro {gyro.tolist()}, accel {accel.tolist()}")
         if self._state is None:
             self._t_last = t
-            chunk = self._calibrating(
-                np.array([t]), np.reshape(gyro, (1, 3)), np.reshape(accel, (1, 3)), False
-            )
+            chunk = self._calibrating(np.array([t]), gyro.reshape(1, 3), accel.reshape(1, 3), False)
             return NavState(
                 t,
                 chunk.pos_w_m[0],
@@ -181,16 +207,11 @@ class Navigator:
                 bool(chunk.stationary[0]),
                 bool(chunk.calibrated[0]),
             )
-        try:
-            code = fastpath.causal_one(self._state, t, gyro, accel)
-        except Exception as err:  # a wrong dtype or shape reaches numba's dispatcher
-            raise RecordError(
-                f"expected gyro and accel as float64 arrays of shape (3,), got {gyro!r}, {accel!r}"
-            ) from err
-        if code < 0:
-            raise RecordError(f"non-finite sample at t={t}: gyro {gyro!r}, accel {accel!r}")
+        code = pipeline.causal_one(self._token, self._state, t, gyro, accel)
+        if code < 0:  # (checked above; the kernel checks again and leaves its state untouched)
+            raise RecordError(f"non-finite sample at t={t}")
         self._t_last = t
-        o = self._state[fastpath.OFF_OUT : fastpath.OFF_OUT + 9].copy()
+        o = self._out.copy()
         return NavState(t, o[0:3], o[3:6], o[6:9], code == 1, True)
 
     def update_many(self, t_s: ArrayLike, gyro_b_radps: ArrayLike, accel_b_mps2: ArrayLike) -> NavChunk:
@@ -198,7 +219,7 @@ class Navigator:
         t = np.ascontiguousarray(t_s, dtype=np.float64)
         gyro = np.ascontiguousarray(gyro_b_radps, dtype=np.float64)
         accel = np.ascontiguousarray(accel_b_mps2, dtype=np.float64)
-        m = t.size
+        m = t.size if t.ndim == 1 else -1
         if t.ndim != 1 or gyro.shape != (m, 3) or accel.shape != (m, 3):
             got = f"{t.shape}, {gyro.shape}, {accel.shape}"
             raise RecordError(f"expected shapes t (m,), gyro (m, 3), accel (m, 3), got {got}")
@@ -216,12 +237,10 @@ class Navigator:
     # ---- internals --------------------------------------------------------------------------
 
     def _run(self, t: FloatArray, gyro: FloatArray, accel: FloatArray) -> NavChunk:
-        assert self._state is not None
-        m = t.size
-        still = np.empty(m, dtype=np.bool_)
-        pos, vel, euler, gbias, abias = (np.empty((m, 3)) for _ in range(5))
-        fastpath.causal_kernel(self._state, t, gyro, accel, still, pos, vel, euler, gbias, abias)
-        return NavChunk(t, pos, vel, euler, still, np.ones(m, dtype=np.bool_))
+        if self._state is None:
+            raise RuntimeError("_run before calibration")  # internal: callers check calibrated
+        o = pipeline.run_causal(self._token, self._state, t, gyro, accel)
+        return NavChunk(t, o.pos, o.vel, o.euler, o.still, np.ones(t.size, dtype=np.bool_))
 
     def _append(self, t: FloatArray, gyro: FloatArray, accel: FloatArray) -> None:
         need = self._n_buf + t.size
@@ -247,7 +266,8 @@ class Navigator:
         calib = calibrate(log, None, self._static)
         cal_hi = int(np.searchsorted(log.t_s, calib.stop_s, side="right"))
         self._calibration = calib
-        self._state = fastpath.causal_state(log, calib, self._method, self._settings, cal_hi)
+        self._token, self._state = pipeline.causal_buffer(log, calib, self._method, self._settings, cal_hi)
+        self._out = pipeline.block(self._state, pipeline.B_NAV)[pipeline.N_OUT : pipeline.N_OUT + 9]
         everything = self._run(log.t_s, log.gyro_b_radps, log.accel_b_mps2)
         self._backfill = _part(everything, slice(0, n_before))
         self._buf_t = np.empty(0)

@@ -14,25 +14,39 @@ from pathlib import Path
 import numpy as np
 
 
+def _say(what: str) -> None:
+    print(f"imunav: compiling {what} ...", flush=True)
+
+
 def warm_up() -> float:
     """Compile the kernels; return the seconds it took."""
+    from dataclasses import replace
+
     from imunav.methods import METHODS
     from imunav.pipeline import navigate
     from imunav.readers import read
+    from imunav.settings import NavSettings
     from imunav.sim import simulate
     from imunav.streaming import Navigator
     from imunav.writers import write_euroc_imu, write_ros2_bag
+    from imunav.zvc import ZvcSettings
 
     t0 = time.perf_counter()
+    _say("the simulator and the readers (csv, ROS 2 bag)")
     log, _truth = simulate("quad-translation", rate_hz=100.0, seed=0)
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "imu0.csv"
         write_euroc_imu(log, path)
         read(write_ros2_bag(log.slice(0, 50), Path(tmp) / "bag"))  # the sqlite3 bag kernels
         log = read(path)
+    _say("the navigation pipeline, offline and causal (the longest step, ~30 s on 2 cores)")
     for name in METHODS:
         navigate(log, name)
         navigate(log, name, causal=True)
+    literal = replace(NavSettings(), zvc=ZvcSettings(mode="literal"))
+    navigate(log, settings=literal, intermediates=True)
+    navigate(log, settings=literal, causal=True, intermediates=True)
+    _say("the streaming navigator")
     nav = Navigator()
     nav.update_many(log.t_s[:300], log.gyro_b_radps[:300], log.accel_b_mps2[:300])
     for k in range(300, 320):

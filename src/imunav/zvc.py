@@ -10,8 +10,12 @@ zero velocity and a held position/attitude there, and the output velocity is exa
 
 Detrending (offline only): at the end of every moving segment that is followed by a stationary
 one the velocity must be zero, so the residual is removed as a linear drift over the segment
-and position is re-integrated; the gyro bias follows a linear trend between the stationary
-periods where it was measured (temperature drift).
+and position is re-integrated (:func:`detrend_kernel`); the gyro bias follows a linear trend
+between the stationary periods where it was measured (:mod:`imunav.bias`).
+
+The literal Alg. 2 is a scalar numba step over three channels (:func:`alg2_step`, its moving
+mean on a ring buffer), called by the pipeline on the body rates and on the world acceleration;
+the velocity dead band and the position that follows are :func:`deadband_step`.
 """
 
 from __future__ import annotations
@@ -20,10 +24,11 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+from numpy.typing import NDArray
 
+from imunav._numba import fdiv, kernel, ring_index
+from imunav._types import FloatArray
 from imunav.errors import SettingsError
-from imunav.records import BoolArray, FloatArray
-from imunav.stationary import rolling_mean_var, stationary_runs
 
 
 @dataclass(frozen=True)
@@ -65,106 +70,131 @@ class ZvcSettings:
             raise SettingsError(f"window_s must be > 0, got {self.window_s}")
 
 
-def alg2_literal(x: FloatArray, mu0: FloatArray, threshold: FloatArray, window: int) -> FloatArray:
-    """Paper Alg. 2 as printed, column by column.
+# ---- Alg. 2 as printed: parameters, state, step ------------------------------------------------
 
-    Parameters
-    ----------
-    x : (n, m) signal (e.g. calibrated gyro rates)
-    mu0 : (m,) mean of the static data
-    threshold : (m,) dead band of line 7
-    window : n of line 1, samples
+#: Parameter layout: |mu_0| (3), the dead band of line 7 (3), the window n of line 1 (samples).
+ZP_MU0, ZP_TH, ZP_W = 0, 3, 6
+ALG2_PARAMS_SIZE = 7
+#: State layout: samples seen, the previous sample (3), running sums (3), ring of the window (w x 3).
+ZS_K, ZS_PREV, ZS_S, ZS_RING = 0, 1, 4, 7
+
+
+def alg2_params(mu0: FloatArray, threshold: FloatArray, window: int) -> FloatArray:
+    """Parameters of :func:`alg2_step`: the static mean ``mu0`` (3,), dead band (3,), window."""
+    zp = np.zeros(ALG2_PARAMS_SIZE)
+    zp[ZP_MU0 : ZP_MU0 + 3] = np.abs(mu0)
+    zp[ZP_TH : ZP_TH + 3] = threshold
+    zp[ZP_W] = window
+    return zp
+
+
+def alg2_state(window: int) -> FloatArray:
+    """State of :func:`alg2_step` before the first sample."""
+    return np.zeros(ZS_RING + 3 * window)
+
+
+@kernel(inline="always")
+def alg2_step(
+    zp: NDArray[np.float64], po: int, st: NDArray[np.float64], so: int, x0: float, x1: float, x2: float
+) -> tuple[float, float, float]:
+    """Paper Alg. 2 on one sample of three channels; returns the compensated sample.
+
+    Line 1: M = mean of the previous n samples (omega_{k-1} ...; a zero stands before the first);
+    lines 2-5: M < 0 -> + |mu_0|, M > 0 -> - |mu_0|; lines 7-8: |omega_k| < th -> 0 (the printed
+    ``omega_k < th`` read as a magnitude: the signed test would zero every negative sample).
     """
-    padded = np.vstack((np.zeros((1, x.shape[1])), x[:-1]))
-    mean, _var = rolling_mean_var(np.ascontiguousarray(padded), window)  # line 1: mean of omega_{k-1}...
-    out = x.copy()
-    out -= np.sign(mean) * np.abs(mu0)  # lines 2-5: M < 0 -> + |mu0|; M > 0 -> - |mu0|
-    out[np.abs(out) < threshold] = 0.0  # lines 7-8, read as |omega_k| < th
-    return out
+    w = int(zp[po + ZP_W])
+    k = int(st[so + ZS_K])
+    st[so + ZS_K] = k + 1
+    slot = ZS_RING + 3 * ring_index(k, w)
+    cnt = float(min(k + 1, w))
+    o0 = x0
+    o1 = x1
+    o2 = x2
+    for j in range(3):
+        v = st[so + ZS_PREV + j]  # omega_{k-1} (0 before the first sample)
+        s = st[so + ZS_S + j] + v
+        if k >= w:
+            s -= st[so + slot + j]
+        st[so + slot + j] = v
+        st[so + ZS_S + j] = s
+        mean = fdiv(s, cnt)
+        x = x0 if j == 0 else (x1 if j == 1 else x2)
+        mu0 = zp[po + ZP_MU0 + j]
+        th = zp[po + ZP_TH + j]
+        y = x
+        if mean < 0.0:
+            y = x + mu0
+        elif mean > 0.0:
+            y = x - mu0
+        if abs(y) < th:
+            y = 0.0
+        if j == 0:
+            o0 = y
+        elif j == 1:
+            o1 = y
+        else:
+            o2 = y
+    st[so + ZS_PREV] = x0
+    st[so + ZS_PREV + 1] = x1
+    st[so + ZS_PREV + 2] = x2
+    return o0, o1, o2
 
 
-def detrend_velocity(t_s: FloatArray, vel_w: FloatArray, stationary: BoolArray) -> FloatArray:
-    """Remove, per moving segment that ends at rest, the residual velocity as a linear drift.
+@kernel(inline="always")
+def deadband(v: float, threshold: float) -> float:
+    """Alg. 2 lines 7-8 on one velocity component: zero below the threshold."""
+    return 0.0 if abs(v) < threshold else v
 
-    The ramp is zero at the last stationary sample before the segment and equals the residual at
-    the segment's last sample; velocity is then zero wherever stationary. A segment still moving
-    at the end of the log is left as it is (nothing tells its drift).
+
+# ---- detrending (offline) ------------------------------------------------------------------------
+
+
+@kernel
+def detrend_kernel(
+    t_s: NDArray[np.float64],
+    still: NDArray[np.bool_],
+    vel_w: NDArray[np.float64],
+    pos_w: NDArray[np.float64],
+) -> None:
+    """In place: linear detrending of velocity per moving segment, then position (paper §2.3).
+
+    Per moving segment [a, b) that ends at rest, the residual velocity at b - 1 is removed as a
+    ramp that is zero at the last stationary sample before the segment; a segment still moving
+    at the end of the log is left as it is (nothing tells its drift). Velocity is zero at rest;
+    position follows by the trapezoid rule from the origin (the accelerometer filter's D matrix).
     """
-    out = np.array(vel_w, dtype=np.float64, copy=True)
-    n = t_s.size
-    moving = stationary_runs(~stationary)
-    for a, b in moving:
-        if b >= n:
+    n = t_s.shape[0]
+    k = 0
+    while k < n:
+        if still[k]:
+            vel_w[k, 0] = 0.0
+            vel_w[k, 1] = 0.0
+            vel_w[k, 2] = 0.0
+            k += 1
             continue
-        t0 = t_s[a - 1] if a > 0 else t_s[0]
-        t1 = t_s[b - 1]
-        if t1 <= t0:
-            continue
-        ramp = (t_s[a:b] - t0) / (t1 - t0)
-        out[a:b] -= ramp[:, None] * out[b - 1]
-    out[stationary] = 0.0
-    return out
-
-
-def integrate_velocity(t_s: FloatArray, vel_w: FloatArray) -> FloatArray:
-    """Position (n, 3) from velocity by the trapezoid rule, starting at the origin.
-
-    The same discretisation as the accelerometer filter's D matrix (p += v T + a T^2 / 2).
-    """
-    dt = np.diff(t_s)[:, None]
-    pos = np.zeros_like(vel_w)
-    np.cumsum(0.5 * dt * (vel_w[1:] + vel_w[:-1]), axis=0, out=pos[1:])
-    return pos
-
-
-def bias_knots(
-    t_s: FloatArray, gyro_b_radps: FloatArray, stationary: BoolArray, min_samples: int, margin: int = 0
-) -> tuple[FloatArray, FloatArray]:
-    """Knots of the gyro bias trend: each stationary run's mean gyro at the run's two ends.
-
-    Each run is used without ``margin`` samples at either end (a centred detector window may
-    still hold a motion's end or start there); runs then shorter than ``min_samples`` are
-    ignored. Returns times (2k,) and biases (2k, 3).
-    """
-    runs = [
-        (a + margin, b - margin) for a, b in stationary_runs(stationary) if b - a - 2 * margin >= min_samples
-    ]
-    knot_t = np.empty(2 * len(runs))
-    knot_b = np.empty((2 * len(runs), 3))
-    for i, (a, b) in enumerate(runs):
-        knot_t[2 * i] = t_s[a]
-        knot_t[2 * i + 1] = t_s[b - 1]
-        knot_b[2 * i] = knot_b[2 * i + 1] = gyro_b_radps[a:b].mean(axis=0)
-    return knot_t, knot_b
-
-
-def gyro_bias_trend(
-    t_s: FloatArray,
-    gyro_b_radps: FloatArray,
-    stationary: BoolArray,
-    mu0: FloatArray,
-    min_samples: int,
-    margin: int = 0,
-) -> FloatArray:
-    """Gyro bias (n, 3) that is each stationary period's mean there and linear in between.
-
-    Periods shorter than ``min_samples`` (after ``margin`` samples off each end, see
-    :func:`bias_knots`) are ignored; before the first and after the last period the bias is
-    held. Without any usable period this is ``mu0`` everywhere.
-    """
-    knot_t, knot_b = bias_knots(t_s, gyro_b_radps, stationary, min_samples, margin)
-    return trend_from_knots(t_s, knot_t, knot_b, mu0)
-
-
-def trend_from_knots(t_s: FloatArray, knot_t: FloatArray, knot_b: FloatArray, mu0: FloatArray) -> FloatArray:
-    """The bias (n, 3) at ``t_s`` from :func:`bias_knots` (linear, held outside); ``mu0`` without knots."""
-    if knot_t.size == 0:
-        return np.broadcast_to(mu0, (t_s.size, 3)).copy()
-    return np.stack([np.interp(t_s, knot_t, knot_b[:, i]) for i in range(3)], axis=1)
-
-
-def literal_velocity_deadband(vel_w: FloatArray, threshold_mps: float) -> FloatArray:
-    """Alg. 2 lines 7-8 on velocity: components below the threshold become zero."""
-    out = np.array(vel_w, dtype=np.float64, copy=True)
-    out[np.abs(out) < threshold_mps] = 0.0
-    return out
+        a = k
+        b = a
+        while b < n and not still[b]:
+            b += 1
+        if b < n:
+            t0 = t_s[a - 1] if a > 0 else t_s[0]
+            t1 = t_s[b - 1]
+            if t1 > t0:
+                r0 = vel_w[b - 1, 0]
+                r1 = vel_w[b - 1, 1]
+                r2 = vel_w[b - 1, 2]
+                for i in range(a, b):
+                    ramp = (t_s[i] - t0) / (t1 - t0)
+                    vel_w[i, 0] -= ramp * r0
+                    vel_w[i, 1] -= ramp * r1
+                    vel_w[i, 2] -= ramp * r2
+        k = b
+    pos_w[0, 0] = 0.0
+    pos_w[0, 1] = 0.0
+    pos_w[0, 2] = 0.0
+    for i in range(1, n):
+        h = 0.5 * (t_s[i] - t_s[i - 1])
+        pos_w[i, 0] = pos_w[i - 1, 0] + h * (vel_w[i, 0] + vel_w[i - 1, 0])
+        pos_w[i, 1] = pos_w[i - 1, 1] + h * (vel_w[i, 1] + vel_w[i - 1, 1])
+        pos_w[i, 2] = pos_w[i - 1, 2] + h * (vel_w[i, 2] + vel_w[i - 1, 2])

@@ -1,26 +1,37 @@
-"""The paper's per-axis Kalman filters (eq. 4-11): settings, initial states and batch wrappers.
+"""The paper's per-axis Kalman filters (eq. 4-11): settings, parameters, initial states, batch loops.
 
-The wrappers allocate outputs and call the numba kernels; the streaming navigator calls the same
-kernels with a state it keeps between chunks.
+The filter maths is the two scalar steps of :mod:`imunav.kalman.kernels` (``gyro_step``,
+``accel_step``); the pipeline fuses them into its per-sample loop, and :func:`gyro_filter` /
+:func:`accel_filter` are their thin batch loops (used on their own and by the benchmarks).
+The plain matrix-form version is the test oracle (``tests/oracles/kalman.py``).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from imunav._types import BoolArray, FloatArray
 from imunav.frames import euler_to_matrix
 from imunav.kalman.kernels import (
     A_BIAS,
     A_P,
+    ACCEL_PARAMS_SIZE,
     ACCEL_STATE_SIZE,
+    AP_BETA,
+    AP_RPOS,
+    AP_RZUPT,
     G_ANGLE,
     G_P,
+    GP_GAMMA,
+    GP_R,
+    GP_TILT,
+    GYRO_PARAMS_SIZE,
     GYRO_STATE_SIZE,
     accel_kf_kernel,
     gyro_kf_kernel,
 )
 from imunav.kalman.models import PAPER_BETA, AccelKfSettings, GyroKfSettings, accel_model, gyro_model
-from imunav.records import BoolArray, Calibration, FloatArray
+from imunav.records import Calibration
 
 __all__ = [
     "PAPER_BETA",
@@ -29,9 +40,11 @@ __all__ = [
     "accel_filter",
     "accel_model",
     "accel_noise",
+    "accel_params",
     "gyro_filter",
     "gyro_model",
     "gyro_noise",
+    "gyro_params",
     "initial_accel_state",
     "initial_gyro_state",
 ]
@@ -53,6 +66,24 @@ def accel_noise(calib: Calibration, settings: AccelKfSettings) -> tuple[FloatArr
     P0 = np.zeros((3, 3, 3))
     P0[:, 2, 2] = var_w / calib.n_samples
     return settings.r_factor * var_w, P0
+
+
+def gyro_params(calib: Calibration, settings: GyroKfSettings) -> FloatArray:
+    """The gyro filters' parameter array (layout ``GP_*`` of :mod:`imunav.kalman.kernels`)."""
+    gp = np.zeros(GYRO_PARAMS_SIZE)
+    gp[GP_TILT] = 1.0 if settings.tilt_source == "gravity" else 0.0
+    gp[GP_GAMMA] = settings.gamma
+    gp[GP_R : GP_R + 3] = gyro_noise(calib, settings)[0]
+    return gp
+
+
+def accel_params(calib: Calibration, settings: AccelKfSettings) -> FloatArray:
+    """The accelerometer filters' parameter array (layout ``AP_*`` of :mod:`imunav.kalman.kernels`)."""
+    ap = np.zeros(ACCEL_PARAMS_SIZE)
+    ap[AP_BETA] = settings.beta
+    ap[AP_RPOS : AP_RPOS + 3] = accel_noise(calib, settings)[0]
+    ap[AP_RZUPT] = settings.zupt_std_mps**2
+    return ap
 
 
 def initial_gyro_state(calib: Calibration, settings: GyroKfSettings) -> FloatArray:

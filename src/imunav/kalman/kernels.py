@@ -7,7 +7,7 @@ implementation of the filters' maths; the loops below, the fused navigation kern
 :mod:`imunav.fastpath` and the streaming :class:`~imunav.streaming.Navigator` all call them.
 :mod:`imunav.kalman.reference` holds the plain matrix-form loop these are tested against.
 
-State layouts (indices into the state array):
+State layouts (indices into the state array; the parameter layouts GP_*, AP_* below):
 
 gyro  : t_prev, started, was_stationary, angle[3], bias[3], P[3 x (p00, p01, p11)], held[3]
 accel : t_prev, started, was_stationary, pos[3], vel[3], bias[3], P[3 x (6 upper-triangular)], held[3]
@@ -20,7 +20,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from imunav._numba import kernel
+from imunav._numba import fdiv, kernel
 
 G_T, G_STARTED, G_WAS_STILL = 0, 1, 2
 G_ANGLE, G_BIAS, G_P, G_HELD = 3, 6, 9, 18
@@ -30,19 +30,14 @@ A_T, A_STARTED, A_WAS_STILL = 0, 1, 2
 A_POS, A_VEL, A_BIAS, A_P, A_HELD = 3, 6, 9, 12, 30
 ACCEL_STATE_SIZE = 33
 
+#: Parameter layouts: gyro (tilt measured from gravity (1) or held (0), gamma, R of eq. 7 per axis);
+#: accelerometer (beta, R of eq. 11 per world axis, R of the zero-velocity measurement).
+GP_TILT, GP_GAMMA, GP_R = 0, 1, 2
+GYRO_PARAMS_SIZE = 5
+AP_BETA, AP_RPOS, AP_RZUPT = 0, 1, 4
+ACCEL_PARAMS_SIZE = 5
+
 TWO_PI = 2.0 * math.pi
-
-
-@kernel(inline="always")
-def fdiv(a: float, b: float) -> float:
-    """``a / b`` (IEEE, the same bits) without Python's ZeroDivisionError check.
-
-    Used in the per-sample code: the check's raise path keeps numba from pruning the reference
-    counting of the inlined state arrays, which then costs an atomic increment/decrement pair and
-    an opaque call (forcing every value through memory) per sample. A zero divisor gives inf/nan,
-    which the output records reject.
-    """
-    return np.divide(a, b)  # type: ignore[no-any-return]
 
 
 @kernel(inline="always")
@@ -88,6 +83,7 @@ def _gyro_update(
 @kernel(inline="always")
 def gyro_step(
     state: NDArray[np.float64],
+    o: int,
     t: float,
     p: float,
     q: float,
@@ -115,21 +111,21 @@ def gyro_step(
     numba then prunes the reference counting of the inlined array argument (a per-sample atomic
     increment/decrement pair and an opaque call that forces every value through memory).
     """
-    t_prev = state[G_T]
-    started = state[G_STARTED] > 0.0
-    was_still = state[G_WAS_STILL] > 0.0
-    a0 = state[G_ANGLE]
-    a1 = state[G_ANGLE + 1]
-    a2 = state[G_ANGLE + 2]
-    b0 = state[G_BIAS]
-    b1 = state[G_BIAS + 1]
-    b2 = state[G_BIAS + 2]
-    p00x, p01x, p11x = state[G_P], state[G_P + 1], state[G_P + 2]
-    p00y, p01y, p11y = state[G_P + 3], state[G_P + 4], state[G_P + 5]
-    p00z, p01z, p11z = state[G_P + 6], state[G_P + 7], state[G_P + 8]
-    h0 = state[G_HELD]
-    h1 = state[G_HELD + 1]
-    h2 = state[G_HELD + 2]
+    t_prev = state[o + G_T]
+    started = state[o + G_STARTED] > 0.0
+    was_still = state[o + G_WAS_STILL] > 0.0
+    a0 = state[o + G_ANGLE]
+    a1 = state[o + G_ANGLE + 1]
+    a2 = state[o + G_ANGLE + 2]
+    b0 = state[o + G_BIAS]
+    b1 = state[o + G_BIAS + 1]
+    b2 = state[o + G_BIAS + 2]
+    p00x, p01x, p11x = state[o + G_P], state[o + G_P + 1], state[o + G_P + 2]
+    p00y, p01y, p11y = state[o + G_P + 3], state[o + G_P + 4], state[o + G_P + 5]
+    p00z, p01z, p11z = state[o + G_P + 6], state[o + G_P + 7], state[o + G_P + 8]
+    h0 = state[o + G_HELD]
+    h1 = state[o + G_HELD + 1]
+    h2 = state[o + G_HELD + 2]
     sr = cr = sp = cp = sy = cy = 0.0
     if started:
         dt = t - t_prev
@@ -156,21 +152,21 @@ def gyro_step(
         a1, b1, p00y, p01y, p11y = _gyro_update(a1, b1, p00y, p01y, p11y, z1, r1)
         a2, b2, p00z, p01z, p11z = _gyro_update(a2, b2, p00z, p01z, p11z, h2, r2)
         a2 = _wrap(a2)
-    state[G_T] = t
-    state[G_STARTED] = 1.0
-    state[G_WAS_STILL] = 1.0 if still else 0.0
-    state[G_ANGLE] = a0
-    state[G_ANGLE + 1] = a1
-    state[G_ANGLE + 2] = a2
-    state[G_BIAS] = b0
-    state[G_BIAS + 1] = b1
-    state[G_BIAS + 2] = b2
-    state[G_P], state[G_P + 1], state[G_P + 2] = p00x, p01x, p11x
-    state[G_P + 3], state[G_P + 4], state[G_P + 5] = p00y, p01y, p11y
-    state[G_P + 6], state[G_P + 7], state[G_P + 8] = p00z, p01z, p11z
-    state[G_HELD] = h0
-    state[G_HELD + 1] = h1
-    state[G_HELD + 2] = h2
+    state[o + G_T] = t
+    state[o + G_STARTED] = 1.0
+    state[o + G_WAS_STILL] = 1.0 if still else 0.0
+    state[o + G_ANGLE] = a0
+    state[o + G_ANGLE + 1] = a1
+    state[o + G_ANGLE + 2] = a2
+    state[o + G_BIAS] = b0
+    state[o + G_BIAS + 1] = b1
+    state[o + G_BIAS + 2] = b2
+    state[o + G_P], state[o + G_P + 1], state[o + G_P + 2] = p00x, p01x, p11x
+    state[o + G_P + 3], state[o + G_P + 4], state[o + G_P + 5] = p00y, p01y, p11y
+    state[o + G_P + 6], state[o + G_P + 7], state[o + G_P + 8] = p00z, p01z, p11z
+    state[o + G_HELD] = h0
+    state[o + G_HELD + 1] = h1
+    state[o + G_HELD + 2] = h2
     return sr, cr, sp, cp, sy, cy
 
 
@@ -200,6 +196,7 @@ def gyro_kf_kernel(
         still = use_updates and stationary[k]
         gyro_step(
             state,
+            0,
             t_s[k],
             rate_b[k, 0],
             rate_b[k, 1],
@@ -219,41 +216,42 @@ def gyro_kf_kernel(
 
 
 @kernel(inline="always")
-def _update3(state: NDArray[np.float64], x0: int, p0: int, j: int, z: float, r: float) -> None:
+def _update3(state: NDArray[np.float64], o: int, x0: int, p0: int, j: int, z: float, r: float) -> None:
     """Scalar measurement of state component j in {0, 1} (H = e_j) of a 3-state filter, in place.
 
     P is stored as its upper triangle (00, 01, 02, 11, 12, 22) at ``p0``; the state components
     at ``x0``, ``x0 + 3``, ``x0 + 6``. P <- P - K (H P), K = P H^T / (H P H^T + r).
     """
-    p00 = state[p0]
-    p01 = state[p0 + 1]
-    p02 = state[p0 + 2]
-    p11 = state[p0 + 3]
-    p12 = state[p0 + 4]
-    p22 = state[p0 + 5]
+    p00 = state[o + p0]
+    p01 = state[o + p0 + 1]
+    p02 = state[o + p0 + 2]
+    p11 = state[o + p0 + 3]
+    p12 = state[o + p0 + 4]
+    p22 = state[o + p0 + 5]
     if j == 0:  # row j of P
         h0, h1, h2 = p00, p01, p02
     else:
         h0, h1, h2 = p01, p11, p12
     s = (p00 if j == 0 else p11) + r
-    y = z - state[x0 + 3 * j]
+    y = z - state[o + x0 + 3 * j]
     K0 = fdiv(h0, s)
     K1 = fdiv(h1, s)
     K2 = fdiv(h2, s)
-    state[x0] += K0 * y
-    state[x0 + 3] += K1 * y
-    state[x0 + 6] += K2 * y
-    state[p0] = p00 - K0 * h0
-    state[p0 + 1] = p01 - K0 * h1
-    state[p0 + 2] = p02 - K0 * h2
-    state[p0 + 3] = p11 - K1 * h1
-    state[p0 + 4] = p12 - K1 * h2
-    state[p0 + 5] = p22 - K2 * h2
+    state[o + x0] += K0 * y
+    state[o + x0 + 3] += K1 * y
+    state[o + x0 + 6] += K2 * y
+    state[o + p0] = p00 - K0 * h0
+    state[o + p0 + 1] = p01 - K0 * h1
+    state[o + p0 + 2] = p02 - K0 * h2
+    state[o + p0 + 3] = p11 - K1 * h1
+    state[o + p0 + 4] = p12 - K1 * h2
+    state[o + p0 + 5] = p22 - K2 * h2
 
 
 @kernel(inline="always")
 def accel_step(
     state: NDArray[np.float64],
+    o: int,
     t: float,
     u0: float,
     u1: float,
@@ -271,25 +269,25 @@ def accel_step(
     While ``still``, each axis measures the position held since the period began (R = r_pos)
     and zero velocity (R = ``r_zupt``).
     """
-    if state[A_STARTED] > 0.0:
-        dt = t - state[A_T]
+    if state[o + A_STARTED] > 0.0:
+        dt = t - state[o + A_T]
         h = 0.5 * dt * dt
         for i in range(3):
             u = u0 if i == 0 else (u1 if i == 1 else u2)
-            pi = state[A_POS + i]
-            vi = state[A_VEL + i]
-            bi = state[A_BIAS + i]
+            pi = state[o + A_POS + i]
+            vi = state[o + A_VEL + i]
+            bi = state[o + A_BIAS + i]
             # paper eq. (8): zeta_{k+1} = D zeta_k + F u_k
-            state[A_POS + i] = pi + dt * vi - h * bi + h * u
-            state[A_VEL + i] = vi - dt * bi + dt * u
+            state[o + A_POS + i] = pi + dt * vi - h * bi + h * u
+            state[o + A_VEL + i] = vi - dt * bi + dt * u
             # P = D P D^T + beta I (paper eq. 10)
             j = A_P + 6 * i
-            p00 = state[j]
-            p01 = state[j + 1]
-            p02 = state[j + 2]
-            p11 = state[j + 3]
-            p12 = state[j + 4]
-            p22 = state[j + 5]
+            p00 = state[o + j]
+            p01 = state[o + j + 1]
+            p02 = state[o + j + 2]
+            p11 = state[o + j + 3]
+            p12 = state[o + j + 4]
+            p22 = state[o + j + 5]
             # rows of D P
             m00 = p00 + dt * p01 - h * p02
             m01 = p01 + dt * p11 - h * p12
@@ -297,26 +295,26 @@ def accel_step(
             m11 = p11 - dt * p12
             m12 = p12 - dt * p22
             # (D P) D^T, upper triangle
-            state[j] = m00 + dt * m01 - h * m02 + beta
-            state[j + 1] = m01 - dt * m02
-            state[j + 2] = m02
-            state[j + 3] = m11 - dt * m12 + beta
-            state[j + 4] = m12
-            state[j + 5] = p22 + beta
+            state[o + j] = m00 + dt * m01 - h * m02 + beta
+            state[o + j + 1] = m01 - dt * m02
+            state[o + j + 2] = m02
+            state[o + j + 3] = m11 - dt * m12 + beta
+            state[o + j + 4] = m12
+            state[o + j + 5] = p22 + beta
     else:
-        state[A_STARTED] = 1.0
-    state[A_T] = t
+        state[o + A_STARTED] = 1.0
+    state[o + A_T] = t
     if still:
-        if state[A_WAS_STILL] == 0.0:
+        if state[o + A_WAS_STILL] == 0.0:
             for i in range(3):
-                state[A_HELD + i] = state[A_POS + i]
+                state[o + A_HELD + i] = state[o + A_POS + i]
         for i in range(3):
             r_i = r_pos0 if i == 0 else (r_pos1 if i == 1 else r_pos2)
             # paper eq. (9): z = H zeta + e, H = [1, 0, 0]; R = k cov(a_i) (eq. 11)
-            _update3(state, A_POS + i, A_P + 6 * i, 0, state[A_HELD + i], r_i)
+            _update3(state, o, A_POS + i, A_P + 6 * i, 0, state[o + A_HELD + i], r_i)
             # ZVC on velocity (§2.3: "velocity = 0" at rest) as a measurement
-            _update3(state, A_POS + i, A_P + 6 * i, 1, 0.0, r_zupt)
-    state[A_WAS_STILL] = 1.0 if still else 0.0
+            _update3(state, o, A_POS + i, A_P + 6 * i, 1, 0.0, r_zupt)
+    state[o + A_WAS_STILL] = 1.0 if still else 0.0
 
 
 @kernel
@@ -342,6 +340,7 @@ def accel_kf_kernel(
         still = use_updates and stationary[k]
         accel_step(
             state,
+            0,
             t_s[k],
             accel_w[k, 0],
             accel_w[k, 1],

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from imunav._types import BoolArray, FloatArray
 from imunav.frames import body_rates_to_euler_rates, wrap_angle
 from imunav.kalman.models import accel_model, gyro_model
-from imunav.records import BoolArray, FloatArray
 
 
 def gyro_kf_reference(

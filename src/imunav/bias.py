@@ -1,5 +1,10 @@
-"""Accelerometer bias from stationary periods in different attitudes (beyond the paper, offline).
+"""Sensor biases between and from the stationary periods (offline, beyond the paper's single mu_0).
 
+Gyro bias trend (paper §2.3's drift, read as temperature drift): each stationary run's mean
+gyro is a knot at the run's two ends (:func:`bias_knots`); between knots the bias is linear and
+outside them held (:func:`knot_bias`, the per-sample step the pipeline calls).
+
+Accelerometer bias from poses:
 One static pose cannot tell a horizontal accelerometer bias from a tilt: levelling absorbs it,
 and the result is right as long as the body keeps its attitude. Once the body turns (a quadrotor
 yawing to face its next leg, a hand-held sensor set down another way) the absorbed tilt stays
@@ -16,14 +21,112 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
+from imunav._numba import fdiv, kernel
+from imunav._types import BoolArray, FloatArray
 from imunav.calibrate import with_accel_bias
-from imunav.fastpath import pose_rotations
-from imunav.records import Calibration, FloatArray
+from imunav.frames import quat_mul_rotvec
+from imunav.records import Calibration
 from imunav.stationary import stationary_runs
 
+# ---- gyro bias trend ----------------------------------------------------------------------------
 
+
+def bias_knots(
+    t_s: FloatArray, gyro_b_radps: FloatArray, stationary: BoolArray, min_samples: int, margin: int = 0
+) -> tuple[FloatArray, FloatArray]:
+    """Knots of the gyro bias trend: each stationary run's mean gyro at the run's two ends.
+
+    Each run is used without ``margin`` samples at either end (a centred detector window may
+    still hold a motion's end or start there); runs then shorter than ``min_samples`` are
+    ignored. Returns times (2k,) and biases (2k, 3).
+    """
+    runs = [
+        (a + margin, b - margin) for a, b in stationary_runs(stationary) if b - a - 2 * margin >= min_samples
+    ]
+    knot_t = np.empty(2 * len(runs))
+    knot_b = np.empty((2 * len(runs), 3))
+    for i, (a, b) in enumerate(runs):
+        knot_t[2 * i] = t_s[a]
+        knot_t[2 * i + 1] = t_s[b - 1]
+        knot_b[2 * i] = knot_b[2 * i + 1] = gyro_b_radps[a:b].mean(axis=0)
+    return knot_t, knot_b
+
+
+@kernel(inline="always")
+def knot_bias(
+    knot_t: NDArray[np.float64], knot_b: NDArray[np.float64], j: int, t: float
+) -> tuple[int, float, float, float]:
+    """Gyro bias at ``t`` from the trend knots (as ``np.interp``), for times visited in order.
+
+    ``j`` is the knot interval found for the previous time (start at 0); returns it updated.
+    """
+    m = knot_t.shape[0]
+    while j + 1 < m and knot_t[j + 1] <= t:
+        j += 1
+    jn = min(j + 1, m - 1)
+    t0 = knot_t[j]
+    t1 = knot_t[jn]
+    first = knot_t[0]
+    c0 = knot_b[j, 0]
+    c1 = knot_b[j, 1]
+    c2 = knot_b[j, 2]
+    d0 = knot_b[jn, 0]
+    d1 = knot_b[jn, 1]
+    d2 = knot_b[jn, 2]
+    k0 = knot_b[0, 0]
+    k1 = knot_b[0, 1]
+    k2 = knot_b[0, 2]
+    # (one exit, arrays read unconditionally: numba then prunes the reference counting)
+    if t <= first:
+        c0, c1, c2 = k0, k1, k2
+    elif not (j == m - 1 or t == t0):
+        dtk = t1 - t0
+        x = t - t0
+        c0 = fdiv(d0 - c0, dtk) * x + c0
+        c1 = fdiv(d1 - c1, dtk) * x + c1
+        c2 = fdiv(d2 - c2, dtk) * x + c2
+    return j, c0, c1, c2
+
+
+@kernel
+def pose_rotations(
+    t_s: NDArray[np.float64],
+    gyro_b: NDArray[np.float64],
+    knot_t: NDArray[np.float64],
+    knot_b: NDArray[np.float64],
+    mu0: NDArray[np.float64],
+    at: NDArray[np.int64],
+) -> NDArray[np.float64]:
+    """Body rotation from sample ``at[0]`` to each sample ``at[i]`` (increasing), quaternions (w, x, y, z).
+
+    Integrates the bias-corrected gyro (trend knots, or ``mu0`` without knots) as exact rotation
+    increments: q <- q * exp(omega_k dt_k / 2), each sample standing for (t_{k-1}, t_k].
+    """
+    out = np.empty((at.shape[0], 4))
+    m = knot_t.shape[0]
+    qw, qx, qy, qz = 1.0, 0.0, 0.0, 0.0
+    j = 0
+    b0, b1, b2 = mu0[0], mu0[1], mu0[2]
+    i = 0
+    for k in range(at[0], at[-1] + 1):
+        if k > at[0]:
+            t = t_s[k]
+            if m > 0:
+                j, b0, b1, b2 = knot_bias(knot_t, knot_b, j, t)
+            dt = t - t_s[k - 1]
+            qw, qx, qy, qz = quat_mul_rotvec(
+                qw, qx, qy, qz, (gyro_b[k, 0] - b0) * dt, (gyro_b[k, 1] - b1) * dt, (gyro_b[k, 2] - b2) * dt
+            )
+        while i < at.shape[0] and at[i] == k:
+            out[i, 0], out[i, 1], out[i, 2], out[i, 3] = qw, qx, qy, qz
+            i += 1
+    return out
+
+
+# ---- accelerometer bias from stationary poses ---------------------------------------------------
 @dataclass(frozen=True)
 class PoseBiasEstimate:
     """Accelerometer bias estimated from several stationary poses.

@@ -1,0 +1,53 @@
+"""All settings of a navigation run in one frozen record: :class:`NavSettings`.
+
+Each stage module owns its settings dataclass (units in the field names or docstrings, the
+paper's defaults where it gives them); this module only gathers them, so that no stage has to
+import the composer (:mod:`imunav.pipeline`). Named sets for kinds of motion are in
+:mod:`imunav.presets`, methods in :mod:`imunav.methods`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from imunav.calibrate import StaticSettings
+from imunav.kalman.models import AccelKfSettings, GyroKfSettings
+from imunav.stationary import StationarySettings
+from imunav.strapdown import LpfSettings
+from imunav.zvc import ZvcSettings
+
+__all__ = [
+    "AccelKfSettings",
+    "GyroKfSettings",
+    "LpfSettings",
+    "NavSettings",
+    "StaticSettings",
+    "StationarySettings",
+    "ZvcSettings",
+]
+
+
+@dataclass(frozen=True)
+class NavSettings:
+    """All stage settings, with the paper's defaults where it gives them.
+
+    Attributes
+    ----------
+    static : StaticSettings
+        Finding and checking the static period (calibration, paper §2.2-2.3).
+    stationary : StationarySettings
+        The rest detector (paper Alg. 1).
+    gyro_kf, accel_kf : GyroKfSettings, AccelKfSettings
+        The per-axis Kalman filters (paper eq. 4-7, 8-11).
+    zvc : ZvcSettings
+        Zero-velocity compensation (paper Alg. 2) and detrending.
+    lpf : LpfSettings
+        The low-pass baseline (paper §3.3).
+    """
+
+    static: StaticSettings = field(default_factory=StaticSettings)
+    stationary: StationarySettings = field(default_factory=StationarySettings)
+    gyro_kf: GyroKfSettings = field(default_factory=GyroKfSettings)
+    accel_kf: AccelKfSettings = field(default_factory=AccelKfSettings)
+    zvc: ZvcSettings = field(default_factory=ZvcSettings)
+    lpf: LpfSettings = field(default_factory=LpfSettings)
