@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 
 from imunav.evaluate import paper_accuracy_pct
-from imunav.report.reproduce import PAPER, ReproductionResult, _progress, paper, reproduce
+from imunav.report.experiments import progress_bar
+from imunav.report.reproduce import PAPER, ReproductionResult, paper, reproduce
 from imunav.sim import SensorErrors, simulate
 
 FIGURES = ("fig3_static_gyro.png", "fig4_static_accel.png", "fig5_roll.png", "fig6_translation.png")
@@ -134,9 +135,9 @@ def test_seed_arguments_are_checked(tmp_path: Path) -> None:
 
 
 def test_progress_bar_goes_to_stderr(capsys: pytest.CaptureFixture[str]) -> None:
-    _progress(1, 2, True)
-    _progress(2, 2, True)
-    _progress(1, 2, False)
+    progress_bar(1, 2, True)
+    progress_bar(2, 2, True)
+    progress_bar(1, 2, False)
     out, err = capsys.readouterr()
     assert out == ""
     assert "1/2 seeds" in err

@@ -22,6 +22,7 @@ import numpy as np
 
 from imunav.pipeline import NavSettings, navigate
 from imunav.records import FloatArray, GroundTruth, ImuLog, Trajectory
+from imunav.report.document import markdown_table
 
 
 @dataclass(frozen=True)
@@ -160,18 +161,16 @@ def accuracy_table(seeds: int, variants: Iterable[str] | None = None) -> str:
     """Markdown table: median (p90) of every check for each variant, over ``seeds`` seeds."""
     table = _variant_settings()
     names = list(variants) if variants is not None else list(table)
-    header = "| variant | " + " | ".join(
-        f"{c.name} [{c.unit}] (target {c.target:g})" for c in CHECKS.values()
-    )
-    lines = [header + " |", "|" + "---|" * (len(CHECKS) + 1)]
+    header = ["variant", *(f"{c.name} [{c.unit}] (target {c.target:g})" for c in CHECKS.values())]
+    rows = []
     for name in names:
         method, settings = table[name]
-        cells = []
+        cells = [name]
         for check in CHECKS:
             scores = run_check(check, range(seeds), method, settings)
             cells.append(f"{np.median(scores):.3g} ({np.percentile(scores, 90):.3g})")
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+        rows.append(cells)
+    return markdown_table(header, rows)
 
 
 def main(argv: list[str] | None = None) -> int:
