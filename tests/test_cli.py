@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from imunav.demo import sample_path
+from imunav.apps.demo import sample_path
 
 SAMPLE = sample_path() / "imu0.csv"
 HEADER = "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],"

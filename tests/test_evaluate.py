@@ -20,12 +20,12 @@ from imunav.evaluate import (
     associate,
     evaluate,
     paper_accuracy_pct,
-    plot_errors,
     umeyama,
     yaw_offset,
 )
 from imunav.frames import euler_to_quat_wxyz, quat_wxyz_to_euler
 from imunav.records import GroundTruth, Trajectory
+from imunav.report.evaluation import evaluation_markdown, plot_errors
 
 Base = tuple[np.ndarray, np.ndarray, np.ndarray]
 
@@ -310,7 +310,7 @@ def test_report_serialises_and_plots(base: Base, tmp_path: Path) -> None:
     assert d["alignment"] == "origin-yaw"
     assert len(d["t_s"]) == t.size
     assert "t_s" not in rep.as_dict()
-    md = rep.to_markdown()
+    md = evaluation_markdown(rep)
     assert "origin-yaw" in md
     assert "unit" in md
     png = plot_errors(rep, tmp_path / "sub" / "err.png")

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from imunav.suite import DATASETS, XIO_PUBLISHED_M, run_suite
+from imunav.apps.suite import DATASETS, XIO_PUBLISHED_M, run_suite
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 

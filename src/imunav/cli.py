@@ -49,9 +49,9 @@ def _read(args: argparse.Namespace, path: str | Path | None = None) -> Any:
 
 
 def _cmd_run(args: argparse.Namespace, out: TextIO) -> int:
+    from imunav.apps.summary import format_summary, run_summary
     from imunav.pipeline import navigate
     from imunav.presets import get_preset
-    from imunav.summary import format_summary, run_summary
 
     log = _read(args)
     traj = navigate(log, args.method, get_preset(args.preset), static=args.static, causal=args.causal)
@@ -116,10 +116,11 @@ def _trajectory_file(path: str) -> Any:
 
 
 def _cmd_evaluate(args: argparse.Namespace, out: TextIO) -> int:
-    from imunav.evaluate import evaluate, plot_errors
+    from imunav.evaluate import evaluate
+    from imunav.report.evaluation import evaluation_markdown, plot_errors
 
     if args.suite:
-        from imunav.suite import run_suite
+        from imunav.apps.suite import run_suite
 
         out_dir = Path(args.output or "out/eval-real")
         result = run_suite(Path(args.suite), out_dir)
@@ -143,7 +144,7 @@ def _cmd_evaluate(args: argparse.Namespace, out: TextIO) -> int:
         trajs = [navigate(log, name, static=args.static) for name in names]
     for traj in trajs:
         report = evaluate(traj, truth, alignment=args.alignment)
-        print(report.to_markdown(), file=out)
+        print(evaluation_markdown(report), file=out)
         if args.output:
             Path(args.output).mkdir(parents=True, exist_ok=True)
             png = plot_errors(report, Path(args.output) / f"errors_{traj.method}.png")
@@ -169,7 +170,7 @@ def _cmd_reproduce(args: argparse.Namespace, out: TextIO) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace, out: TextIO) -> int:
-    from imunav.demo import run_demo
+    from imunav.apps.demo import run_demo
 
     return run_demo(Path(args.output), out)
 

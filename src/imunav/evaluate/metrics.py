@@ -1,43 +1,21 @@
-"""Evaluation of a trajectory against ground truth: association, alignment, metrics.
+"""Stage 3 of the evaluation, metrics: :func:`evaluate` and its :class:`EvaluationReport`.
 
-Stages, in order (one function each)
-    1. time association  :func:`associate` - truth interpolated onto the trajectory's times over the
-       time overlap only (positions linearly, attitude by scipy ``Slerp``);
-    2. frame alignment   :func:`align` - ``"origin-yaw"`` (default), ``"se3"`` (Umeyama, no scale)
-       or ``"none"``; the truth is moved into *our* world frame, never the other way round;
-    3. metrics           :func:`evaluate` - end-point error, the paper's per-axis accuracy, RMSE and
-       ATE, attitude RMSE, error over time, drift after fixed horizons, gyro-bias error.
-
-Why "origin-yaw" is the default: an IMU-only navigator defines its own world frame (origin at the
-first sample, z up from gravity, yaw 0 along the sensor's initial heading). Roll and pitch are
-observable from gravity, so a tilt error is a real error and must not be aligned away; position
-origin and yaw are conventions, so they are aligned, once, at the first associated sample.
-``"se3"`` (a least-squares rotation + translation over the whole run) also hides tilt and heading
-drift and is reported for comparison with visual-inertial benchmarks only.
-
-Attitude error convention: ``rot_err = rot_wb_ours @ rot_wb_truth.T`` as a rotation vector in the
-world frame, ``e = (e_x, e_y, e_z)``. ``e_x, e_y`` (about world x, y) are the tilt errors ("roll /
-pitch" in the table; equal to the roll and pitch differences when level at yaw 0), ``e_z`` is the
-heading error ("yaw"). This is wrapped by construction (|e| <= 180 deg) and does not blow up near
-pitch +-90 deg as Euler-angle differences do (EuRoC's IMU is mounted with x up, pitch ~ -70 deg).
+End-point error, the paper's per-axis accuracy, RMSE and ATE, attitude RMSE, error over time,
+drift after fixed horizons, gyro-bias error. The attitude error convention is in
+:mod:`imunav.evaluate`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any, Literal, get_args
+from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation, Slerp
+from scipy.spatial.transform import Rotation
 
-from imunav.errors import EvaluationError
-from imunav.frames import euler_to_rotation
+from imunav.evaluate.alignment import Alignment, align, yaw_offset
+from imunav.evaluate.association import associate, readonly, vec3
 from imunav.records import FloatArray, GroundTruth, Trajectory
-
-Alignment = Literal["origin-yaw", "se3", "none"]
-ALIGNMENTS: tuple[str, ...] = get_args(Alignment)
 
 #: Default horizons of the drift metric, s.
 DEFAULT_HORIZONS_S: tuple[float, ...] = (1.0, 5.0, 10.0, 30.0)
@@ -45,203 +23,6 @@ DEFAULT_HORIZONS_S: tuple[float, ...] = (1.0, 5.0, 10.0, 30.0)
 ACCURACY_MIN_DISPLACEMENT_M = 0.1
 #: Truth path length below which the end-point error is not given in % of it, m.
 MIN_PATH_LENGTH_M = 1e-3
-
-
-def _readonly(arr: NDArray[Any]) -> FloatArray:
-    out = np.array(arr, dtype=np.float64, copy=True)
-    out.flags.writeable = False
-    return out
-
-
-def _rotation_from_wxyz(quat_wxyz: FloatArray) -> Rotation:
-    return Rotation.from_quat(np.asarray(quat_wxyz, dtype=np.float64), scalar_first=True)
-
-
-def _vec3(x: FloatArray) -> tuple[float, float, float]:
-    a = np.asarray(x, dtype=np.float64).reshape(3)
-    return (float(a[0]), float(a[1]), float(a[2]))
-
-
-# --------------------------------------------------------------------------------------------------
-# 1. time association
-# --------------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True, eq=False)
-class Association:
-    """Trajectory samples inside the truth's time range, with the truth interpolated onto them.
-
-    Attributes
-    ----------
-    index : (m,) int
-        Indices of the trajectory samples used.
-    t_s : (m,)
-        Their times, s (the log's clock).
-    pos_w_m : (m, 3)
-        Our positions, world frame, m.
-    rot_wb : Rotation, length m
-        Our attitude.
-    truth_pos_m : (m, 3)
-        Truth positions interpolated linearly, truth frame, m.
-    truth_rot : Rotation or None
-        Truth attitude interpolated by Slerp, or None when the truth has none.
-    """
-
-    index: NDArray[np.intp]
-    t_s: FloatArray
-    pos_w_m: FloatArray
-    rot_wb: Rotation
-    truth_pos_m: FloatArray
-    truth_rot: Rotation | None
-
-
-def _range(t: FloatArray) -> str:
-    return f"{t[0]:.6f}..{t[-1]:.6f} s"
-
-
-def associate(traj: Trajectory, truth: GroundTruth) -> Association:
-    """Interpolate ``truth`` onto the trajectory's times over their time overlap.
-
-    Raises
-    ------
-    EvaluationError
-        Fewer than 2 trajectory samples fall inside the truth's time range (the message names both).
-    """
-    t = traj.t_s
-    lo_t, hi_t = truth.t_s[0], truth.t_s[-1]
-    index = np.flatnonzero((t >= lo_t) & (t <= hi_t))
-    if index.size < 2:
-        raise EvaluationError(
-            f"no time overlap between the trajectory ({_range(t)}) and the ground truth "
-            f"({_range(truth.t_s)}); are both in the same clock (log time, not time from start)?"
-        )
-    tt = t[index]
-    truth_pos = np.stack([np.interp(tt, truth.t_s, truth.pos_w_m[:, k]) for k in range(3)], axis=1)
-    truth_rot = None
-    if truth.quat_wxyz is not None:
-        if truth.t_s.size < 2:
-            raise EvaluationError("ground truth attitude needs at least 2 samples to interpolate")
-        truth_rot = Slerp(truth.t_s, _rotation_from_wxyz(truth.quat_wxyz))(tt)
-    return Association(
-        index=index,
-        t_s=_readonly(tt),
-        pos_w_m=_readonly(traj.pos_w_m[index]),
-        rot_wb=euler_to_rotation(traj.euler_rad[index]),
-        truth_pos_m=_readonly(truth_pos),
-        truth_rot=truth_rot,
-    )
-
-
-# --------------------------------------------------------------------------------------------------
-# 2. alignment
-# --------------------------------------------------------------------------------------------------
-
-
-def yaw_offset(rot_ours: Rotation, rot_truth: Rotation) -> FloatArray:
-    """Rotation angle(s) ``d`` about world z that best map truth attitude onto ours, rad.
-
-    ``Rz(d)`` maximises ``trace(Rz(d).T @ rot_ours @ rot_truth.T)`` (closed form
-    ``d = atan2(M10 - M01, M00 + M11)``); when roll and pitch agree it is exactly the yaw
-    difference, and unlike an Euler-yaw difference it stays defined near pitch +-90 deg.
-    Shape () for single rotations, (n,) for stacks.
-    """
-    m = np.asarray((rot_ours * rot_truth.inv()).as_matrix(), dtype=np.float64)
-    return np.asarray(np.arctan2(m[..., 1, 0] - m[..., 0, 1], m[..., 0, 0] + m[..., 1, 1]), dtype=np.float64)
-
-
-def umeyama(src_m: FloatArray, dst_m: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Least-squares rigid alignment (rotation + translation, no scale; Umeyama 1991).
-
-    Parameters
-    ----------
-    src_m, dst_m : (n, 3)
-        Corresponding points, m.
-
-    Returns
-    -------
-    rot : (3, 3)
-        Proper rotation (det +1).
-    trans_m : (3,)
-        Such that ``rot @ src + trans`` best matches ``dst`` (sum of squared distances).
-
-    Raises
-    ------
-    EvaluationError
-        Fewer than 3 points, or points on (nearly) one line: the rotation is not determined.
-    """
-    src = np.asarray(src_m, dtype=np.float64)
-    dst = np.asarray(dst_m, dtype=np.float64)
-    if src.shape != dst.shape or src.ndim != 2 or src.shape[1] != 3:
-        raise ValueError(f"expected two (n, 3) point sets, got {src.shape} and {dst.shape}")
-    if src.shape[0] < 3:
-        raise EvaluationError(f"se3 alignment needs at least 3 points, got {src.shape[0]}")
-    mu_s, mu_d = src.mean(axis=0), dst.mean(axis=0)
-    cov = (dst - mu_d).T @ (src - mu_s) / src.shape[0]
-    u, s, vt = np.linalg.svd(cov)
-    if s[1] <= 1e-12 * max(s[0], 1e-300):
-        raise EvaluationError(
-            "se3 alignment is undetermined: the trajectory is (nearly) a point or a straight line; "
-            "use alignment='origin-yaw'"
-        )
-    sign = np.ones(3)
-    sign[2] = np.sign(np.linalg.det(u) * np.linalg.det(vt)) or 1.0
-    rot = u @ np.diag(sign) @ vt
-    return np.asarray(rot, dtype=np.float64), np.asarray(mu_d - rot @ mu_s, dtype=np.float64)
-
-
-@dataclass(frozen=True, eq=False)
-class Aligned:
-    """Truth moved into our world frame: ``p' = rot @ p + trans``, ``rot_wb' = rot * rot_wb``."""
-
-    alignment: str
-    note: str
-    rot: FloatArray
-    trans_m: FloatArray
-    truth_pos_m: FloatArray
-    truth_rot: Rotation | None
-
-
-def align(assoc: Association, alignment: Alignment = "origin-yaw") -> Aligned:
-    """Align the associated truth to our world frame.
-
-    ``origin-yaw``: translation and a rotation about world z only, so that at the first associated
-    sample the truth's position equals ours and its yaw equals ours (:func:`yaw_offset`). Without
-    truth attitude only the origin is aligned (said in ``note``).
-    ``se3``: :func:`umeyama` over all associated positions (attitude rotated with it).
-    ``none``: the truth as given.
-    """
-    if alignment not in ALIGNMENTS:
-        raise ValueError(f"alignment must be one of {', '.join(ALIGNMENTS)}, got {alignment!r}")
-    note = ""
-    if alignment == "none":
-        rot, trans = np.eye(3), np.zeros(3)
-    elif alignment == "se3":
-        rot, trans = umeyama(assoc.truth_pos_m, assoc.pos_w_m)
-        note = "Umeyama rotation+translation of positions (hides tilt and heading drift)"
-    else:
-        if assoc.truth_rot is None:
-            d = 0.0
-            note = "truth has no attitude: origin aligned, yaw not"
-        else:
-            d = float(yaw_offset(assoc.rot_wb[0], assoc.truth_rot[0]))
-            note = f"yaw offset {np.degrees(d):.3f} deg"
-        rot = np.asarray(Rotation.from_euler("z", d).as_matrix(), dtype=np.float64)
-        trans = assoc.pos_w_m[0] - rot @ assoc.truth_pos_m[0]
-    pos = assoc.truth_pos_m @ rot.T + trans
-    truth_rot = None if assoc.truth_rot is None else Rotation.from_matrix(rot) * assoc.truth_rot
-    return Aligned(
-        alignment=alignment,
-        note=note,
-        rot=_readonly(rot),
-        trans_m=_readonly(trans),
-        truth_pos_m=_readonly(pos),
-        truth_rot=truth_rot,
-    )
-
-
-# --------------------------------------------------------------------------------------------------
-# 3. metrics
-# --------------------------------------------------------------------------------------------------
 
 
 def paper_accuracy_pct(
@@ -480,64 +261,6 @@ class EvaluationReport:
             out["att_err_deg"] = None if self.att_err_deg is None else self.att_err_deg.tolist()
         return out
 
-    def to_markdown(self) -> str:
-        """A short human-readable summary (two markdown tables)."""
-
-        def f(x: float | None, fmt: str = ".3f") -> str:
-            return "n/a" if x is None else format(x, fmt)
-
-        lines = [
-            f"**{self.method}** vs {self.truth_source or 'ground truth'}: "
-            f"{self.duration_s:.1f} s, {self.n_samples} samples, alignment `{self.alignment}`"
-            + (f" ({self.alignment_note})" if self.alignment_note else ""),
-            "",
-            "| metric | x | y | z | total |",
-            "|---|---|---|---|---|",
-            "| final displacement, ours (m) | "
-            + " | ".join(f(v) for v in self.final_displacement_m)
-            + f" | {f(float(np.linalg.norm(self.final_displacement_m)))} |",
-            "| final displacement, truth (m) | "
-            + " | ".join(f(v) for v in self.true_displacement_m)
-            + f" | {f(float(np.linalg.norm(self.true_displacement_m)))} |",
-            "| paper accuracy (%) | " + " | ".join(f(v, ".2f") for v in self.accuracy_pct) + " | |",
-            "| position RMSE (m) | "
-            + " | ".join(f(v) for v in self.pos_rmse_m)
-            + f" | ATE {f(self.ate_m)} |",
-        ]
-        if self.att_rmse_deg is not None:
-            lines.append(
-                "| attitude RMSE (deg, roll/pitch/yaw about world x/y/z) | "
-                + " | ".join(f(v, ".2f") for v in self.att_rmse_deg)
-                + f" | tilt {f(self.tilt_rmse_deg, '.2f')}, all {f(self.att_total_rmse_deg, '.2f')} |"
-            )
-        if self.gyro_bias_rmse_b_radps is not None:
-            lines.append(
-                "| gyro bias RMSE (deg/s, body) | "
-                + " | ".join(f(float(np.degrees(v)), ".4f") for v in self.gyro_bias_rmse_b_radps)
-                + " | |"
-            )
-        pct = f" ({f(self.end_point_error_pct, '.2f')} % of {self.truth_path_length_m:.2f} m)"
-        lines += [
-            "",
-            f"End-point error {self.end_point_error_m:.3f} m{pct if self.end_point_error_pct else ''}.",
-        ]
-        if self.drift:
-            lines += [
-                "",
-                "| horizon (s) | windows | median drift (m) | p90 drift (m) "
-                "| median, velocity re-initialised (m) | p90, velocity re-initialised (m) |",
-                "|---|---|---|---|---|---|",
-            ]
-            lines += [
-                f"| {d.horizon_s:g} | {d.n_windows} | {d.median_m:.3f} | {d.p90_m:.3f} "
-                f"| {f(d.median_vel_reinit_m)} | {f(d.p90_vel_reinit_m)} |"
-                for d in self.drift
-            ]
-        if self.skipped_horizons_s:
-            skipped = ", ".join(f"{h:g} s" for h in self.skipped_horizons_s)
-            lines.append(f"Horizons longer than the span skipped: {skipped}.")
-        return "\n".join(lines) + "\n"
-
 
 def evaluate(
     traj: Trajectory,
@@ -586,8 +309,8 @@ def evaluate(
     if al.truth_rot is not None:
         e = np.asarray((assoc.rot_wb * al.truth_rot.inv()).as_rotvec(), dtype=np.float64)
         att_err = np.degrees(e)
-        att_rmse = _vec3(_rms(att_err))
-        final_att = _vec3(att_err[-1])
+        att_rmse = vec3(_rms(att_err))
+        final_att = vec3(att_err[-1])
         tilt_rmse = float(_rms(np.hypot(att_err[:, 0], att_err[:, 1]), axis=None))
         total_rmse = float(_rms(np.linalg.norm(att_err, axis=1), axis=None))
         yaw_err = yaw_offset(assoc.rot_wb, al.truth_rot)
@@ -630,7 +353,7 @@ def evaluate(
     if traj.gyro_bias_b_radps is not None and truth.gyro_bias_b_radps is not None:
         tb = np.stack([np.interp(t, truth.t_s, truth.gyro_bias_b_radps[:, k]) for k in range(3)], axis=1)
         berr = traj.gyro_bias_b_radps[assoc.index] - tb
-        bias_rmse, bias_final = _vec3(_rms(berr)), _vec3(berr[-1])
+        bias_rmse, bias_final = vec3(_rms(berr)), vec3(berr[-1])
 
     return EvaluationReport(
         method=traj.method,
@@ -643,14 +366,14 @@ def evaluate(
         truth_path_length_m=path,
         end_point_error_m=epe,
         end_point_error_pct=100.0 * epe / path if path >= MIN_PATH_LENGTH_M else None,
-        final_displacement_m=_vec3(d_ours),
-        true_displacement_m=_vec3(d_true),
+        final_displacement_m=vec3(d_ours),
+        true_displacement_m=vec3(d_true),
         accuracy_pct=(
             paper_accuracy_pct(float(d_ours[0]), float(d_true[0]), accuracy_min_m),
             paper_accuracy_pct(float(d_ours[1]), float(d_true[1]), accuracy_min_m),
             paper_accuracy_pct(float(d_ours[2]), float(d_true[2]), accuracy_min_m),
         ),
-        pos_rmse_m=_vec3(_rms(err)),
+        pos_rmse_m=vec3(_rms(err)),
         ate_m=float(_rms(np.linalg.norm(err, axis=1), axis=None)),
         att_rmse_deg=att_rmse,
         tilt_rmse_deg=tilt_rmse,
@@ -662,53 +385,19 @@ def evaluate(
         gyro_bias_final_err_b_radps=bias_final,
         alignment_rot=al.rot,
         alignment_trans_m=al.trans_m,
-        t_s=_readonly(t),
-        pos_err_w_m=_readonly(err),
-        att_err_deg=None if att_err is None else _readonly(att_err),
+        t_s=readonly(t),
+        pos_err_w_m=readonly(err),
+        att_err_deg=None if att_err is None else readonly(att_err),
     )
 
 
-def plot_errors(report: EvaluationReport, path: str | Path) -> Path:
-    """Write a PNG of the position (and attitude) error over time per world axis.
-
-    Parameters
-    ----------
-    report : EvaluationReport
-    path : str or Path
-        Output file (parent folders are created).
-
-    Returns
-    -------
-    Path
-        The file written.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    rows = 2 if report.att_err_deg is not None else 1
-    fig, axes = plt.subplots(rows, 1, figsize=(9, 3.2 * rows), sharex=True, squeeze=False)
-    t = report.t_s - report.t_s[0]
-    ax = axes[0, 0]
-    for k, name in enumerate("xyz"):
-        ax.plot(t, report.pos_err_w_m[:, k], label=name)
-    ax.plot(t, np.linalg.norm(report.pos_err_w_m, axis=1), "k--", lw=0.8, label="|e|")
-    ax.set_ylabel("position error (m)")
-    ax.set_title(f"{report.method} vs {report.truth_source or 'truth'} (alignment {report.alignment})")
-    ax.legend(loc="upper left", ncol=4)
-    ax.grid(alpha=0.3)
-    if report.att_err_deg is not None:
-        ax = axes[1, 0]
-        for k, name in enumerate(("roll (world x)", "pitch (world y)", "yaw (world z)")):
-            ax.plot(t, report.att_err_deg[:, k], label=name)
-        ax.set_ylabel("attitude error (deg)")
-        ax.legend(loc="upper left", ncol=3)
-        ax.grid(alpha=0.3)
-    axes[-1, 0].set_xlabel(f"time from {report.t_start_s:.3f} s (s)")
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+__all__ = [
+    "ACCURACY_MIN_DISPLACEMENT_M",
+    "DEFAULT_HORIZONS_S",
+    "MIN_PATH_LENGTH_M",
+    "DriftStat",
+    "EvaluationReport",
+    "drift_windows",
+    "evaluate",
+    "paper_accuracy_pct",
+]

@@ -20,8 +20,6 @@ from imunav.methods import METHODS
 
 SAMPLE = "sample_quad_legs"
 WALK = "xio_short_walk.csv.gz"
-#: End-point error of the x-io Gait-Tracking authors' own method on this walk, m (their README).
-WALK_PUBLISHED_M = 0.082
 
 
 def sample_path(name: str = SAMPLE) -> Path:
@@ -29,20 +27,16 @@ def sample_path(name: str = SAMPLE) -> Path:
     return Path(str(resources.files("imunav") / "data" / name))
 
 
-def _table(rows: list[list[str]], header: list[str]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(lines)
-
-
 def _walk(out_dir: Path, out: TextIO) -> None:
     """The real foot-mounted walk: loop-closure error of every method (preset ``foot`` for kf-zvc)."""
     import warnings
 
+    from imunav.apps.suite import XIO_PUBLISHED_M
     from imunav.errors import ImuNavWarning
     from imunav.pipeline import navigate
     from imunav.presets import get_preset
     from imunav.readers import read
+    from imunav.report.document import markdown_table
     from imunav.report.plots import plot_run
     from imunav.writers import write
 
@@ -68,8 +62,8 @@ def _walk(out_dir: Path, out: TextIO) -> None:
                 f"{traj.path_length_m:.1f}",
             ]
         )
-    rows.append(["x-io (published)", f"{WALK_PUBLISHED_M:.3f}", "-"])
-    table = _table(rows, ["method", "loop-closure error [m]", "path [m]"])
+    rows.append(["x-io (published)", f"{XIO_PUBLISHED_M['short_walk']:.3f}", "-"])
+    table = markdown_table(["method", "loop-closure error [m]", "path [m]"], rows)
     (out_dir / "xio_short_walk.md").write_text(
         f"# x-io short walk: loop closure\n\n{table}\n", encoding="utf-8"
     )
@@ -79,11 +73,13 @@ def _walk(out_dir: Path, out: TextIO) -> None:
 
 def run_demo(out_dir: Path, out: TextIO, *, reproduce_seeds: int = 10) -> int:
     """Run the demo into ``out_dir``; print what it did to ``out``; return the exit code."""
-    from imunav.evaluate import evaluate, plot_errors
+    from imunav.apps.summary import format_summary, run_summary
+    from imunav.evaluate import evaluate
     from imunav.pipeline import navigate
     from imunav.readers import read, read_truth
+    from imunav.report.document import markdown_table
+    from imunav.report.evaluation import plot_errors
     from imunav.report.plots import plot_run
-    from imunav.summary import format_summary, run_summary
     from imunav.writers import write, write_summary
 
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -115,9 +111,9 @@ def run_demo(out_dir: Path, out: TextIO, *, reproduce_seeds: int = 10) -> int:
                 f"{rep.att_rmse_deg[2]:.3f}" if rep.att_rmse_deg is not None else "-",
             ]
         )
-    table = _table(
-        rows,
+    table = markdown_table(
         ["method", "end error [m]", "end error [% path]", "ATE [m]", "tilt RMSE [deg]", "yaw RMSE [deg]"],
+        rows,
     )
     (out_dir / "sample_evaluation.md").write_text(
         f"# {SAMPLE}: methods against ground truth\n\nalignment: origin-yaw\n\n{table}\n", encoding="utf-8"

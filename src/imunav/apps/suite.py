@@ -22,22 +22,26 @@ import math
 import time
 import warnings
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
+from imunav.apps.suite_table import (
+    HORIZONS_S,
+    REINIT_HORIZONS_S,
+    Status,
+    SuiteResult,
+    SuiteRow,
+    suite_markdown,
+)
 from imunav.errors import CalibrationError, ImuNavError, ImuNavWarning
-from imunav.evaluate import EvaluationReport, evaluate, plot_errors
+from imunav.evaluate import EvaluationReport, evaluate
 from imunav.records import GroundTruth, ImuLog, Trajectory
+from imunav.report.evaluation import plot_errors
 
-Status = Literal["ok", "skipped", "failed"]
 METHODS: tuple[str, ...] = ("raw", "lpf", "kf", "kf-zvc")
-HORIZONS_S: tuple[float, ...] = (1.0, 5.0, 10.0, 30.0)
-#: Horizons also shown with the velocity error re-initialised at each window start.
-REINIT_HORIZONS_S: tuple[float, ...] = (5.0, 10.0)
 
 #: End-point errors published by the Gait-Tracking authors (xioTechnologies/Gait-Tracking README), m.
 XIO_PUBLISHED_M: dict[str, float] = {"short_walk": 0.082, "long_walk": 0.421}
@@ -47,83 +51,6 @@ XIO_WALK_M: dict[str, float] = {"short_walk": 25.0, "long_walk": 60.0}
 EUROC_STATIC_S = 3.0
 #: ANSFL flights have no static period: calibrate on the first second, quietness checks off.
 ANSFL_STATIC_S = 1.0
-
-
-@dataclass(frozen=True)
-class SuiteRow:
-    """One dataset x method result.
-
-    Attributes
-    ----------
-    dataset : str
-        Short name (``euroc_V1_01``, ``xio_short_walk``, ``ansfl_straight_path_1`` ...).
-    group : str
-        Rows of one group are summarised together in the markdown (ANSFL segments).
-    method : str
-    status : {"ok", "skipped", "failed"}
-    imu_file, truth, alignment, notes : str
-        Which file, which reference, which alignment, and what to know to read the numbers.
-    metrics : dict
-        Plain-Python metrics (report ``as_dict()`` plus dataset-specific ones such as
-        ``loop_closure_m`` and ``published_m``); empty when not ok.
-    reason : str
-        Why a row was skipped or failed.
-    seconds : float
-        Wall time of the row (reading + navigating + evaluating), s.
-    """
-
-    dataset: str
-    group: str
-    method: str
-    status: Status
-    imu_file: str = ""
-    truth: str = ""
-    alignment: str = ""
-    notes: str = ""
-    metrics: dict[str, Any] = field(default_factory=dict)
-    reason: str = ""
-    seconds: float = 0.0
-
-    def as_dict(self) -> dict[str, Any]:
-        """Plain-Python view for JSON."""
-        return {
-            "dataset": self.dataset,
-            "group": self.group,
-            "method": self.method,
-            "status": self.status,
-            "imu_file": self.imu_file,
-            "truth": self.truth,
-            "alignment": self.alignment,
-            "notes": self.notes,
-            "metrics": self.metrics,
-            "reason": self.reason,
-            "seconds": self.seconds,
-        }
-
-
-@dataclass(frozen=True)
-class SuiteResult:
-    """All rows of a suite run and the files written."""
-
-    rows: tuple[SuiteRow, ...]
-    markdown_path: Path
-    json_path: Path
-    data_dir: Path
-
-    def by_status(self, status: Status) -> tuple[SuiteRow, ...]:
-        """Rows with that status."""
-        return tuple(r for r in self.rows if r.status == status)
-
-    def row(self, dataset: str, method: str) -> SuiteRow:
-        """The row of one dataset and method (KeyError when absent)."""
-        for r in self.rows:
-            if r.dataset == dataset and r.method == method:
-                return r
-        raise KeyError(f"no row {dataset!r} / {method!r}")
-
-    def as_dict(self) -> dict[str, Any]:
-        """Plain-Python view for JSON."""
-        return {"data_dir": str(self.data_dir), "rows": [r.as_dict() for r in self.rows]}
 
 
 # --------------------------------------------------------------------------------------------------
@@ -311,31 +238,9 @@ def _euroc_v102(ctx: _Ctx) -> Iterator[SuiteRow]:
     )
 
 
-def _px4_attitude_truth(path: Path) -> GroundTruth:
-    """EKF2's ``vehicle_attitude`` as imunav attitude: world NWU (z up), body FLU.
-
-    PX4's ``q`` is (w, x, y, z) of ``R_ned_frd``. With ``D = diag(1, -1, -1)`` (a rotation of 180 deg
-    about x, mapping NED to NWU and FRD to FLU) our ``rot_wb = D R_ned_frd D``. Position is set to 0
-    (the log is on a bench; EKF2's horizontal position is invalid without GPS).
-    """
-    from pyulog import ULog
-
-    ulog = ULog(str(path), ["vehicle_attitude"])
-    data = next(d for d in ulog.data_list if d.name == "vehicle_attitude").data
-    t_s = np.asarray(data["timestamp"], dtype=np.float64) / 1e6
-    q = np.column_stack([np.asarray(data[f"q[{k}]"], dtype=np.float64) for k in range(4)])
-    d = Rotation.from_euler("x", math.pi)
-    rot = d * Rotation.from_quat(q, scalar_first=True) * d
-    keep = np.concatenate(([True], np.diff(t_s) > 0))
-    return GroundTruth(
-        t_s=t_s[keep],
-        pos_w_m=np.zeros((int(keep.sum()), 3)),
-        quat_wxyz=rot.as_quat(scalar_first=True)[keep],
-        meta={"source": f"{path.name} vehicle_attitude (PX4 EKF2)", "frame": "NED/FRD converted to NWU/FLU"},
-    )
-
-
 def _px4(ctx: _Ctx) -> Iterator[SuiteRow]:
+    from imunav.readers.px4truth import read_px4_attitude_truth
+
     name = "px4_sample"
     path = ctx.data_dir / "px4_pyulog_samples" / "sample.ulg"
     base = SuiteRow(
@@ -351,7 +256,7 @@ def _px4(ctx: _Ctx) -> Iterator[SuiteRow]:
     if not path.is_file():
         yield from _skip(name, name, ctx.methods, f"missing {path}")
         return
-    log, truth = _read(path), _px4_attitude_truth(path)
+    log, truth = _read(path), read_px4_attitude_truth(path)
     yield from _per_method(ctx, base, log, _evaluated(truth))
 
 
@@ -466,38 +371,6 @@ def _ansfl(ctx: _Ctx) -> Iterator[SuiteRow]:
             yield from _guarded(ctx, name, group, rows)
 
 
-def _odometry_truth(path: Path, topic: str) -> GroundTruth:
-    """Wheel odometry (``nav_msgs/Odometry`` pose, header stamps) as a rough reference."""
-    from rosbags.highlevel import AnyReader
-
-    t: list[float] = []
-    pos: list[list[float]] = []
-    quat: list[list[float]] = []
-    with AnyReader([path]) as reader:
-        conns = [c for c in reader.connections if c.topic == topic]
-        for conn, _t_ns, raw in reader.messages(connections=conns):
-            msg: Any = reader.deserialize(raw, conn.msgtype)
-            stamp = msg.header.stamp
-            p, q = msg.pose.pose.position, msg.pose.pose.orientation
-            t.append(stamp.sec + stamp.nanosec * 1e-9)
-            pos.append([p.x, p.y, p.z])
-            quat.append([q.w, q.x, q.y, q.z])
-    ta = np.asarray(t)
-    order = np.argsort(ta, kind="stable")
-    ta = ta[order]
-    keep = np.concatenate(([True], np.diff(ta) > 0))
-    q_arr = np.asarray(quat)[order][keep]
-    norm = np.linalg.norm(q_arr, axis=1)
-    if np.any(norm < 0.5):
-        q_arr = None  # type: ignore[assignment]
-    return GroundTruth(
-        t_s=ta[keep],
-        pos_w_m=np.asarray(pos)[order][keep],
-        quat_wxyz=q_arr,
-        meta={"source": f"{path.name} {topic} (wheel odometry)"},
-    )
-
-
 def _bags(ctx: _Ctx) -> Iterator[SuiteRow]:
     folder = ctx.data_dir / "robot_localization_bags"
     for label, topic, desc in (
@@ -522,8 +395,10 @@ def _bags(ctx: _Ctx) -> Iterator[SuiteRow]:
             continue
 
         def rows(path: Path = path, base: SuiteRow = base, topic: str = topic) -> Iterator[SuiteRow]:
+            from imunav.readers.odometry import read_odometry_truth
+
             log = _read(path, topic="/imu/data")
-            truth = _odometry_truth(path, topic)
+            truth = read_odometry_truth(path, topic)
             t0 = float(log.t_s[0])
             kw = _ansfl_nav_kw(log) | {"static": (t0, t0 + ANSFL_STATIC_S)}
             yield from _per_method(
@@ -553,179 +428,6 @@ DATASETS: dict[str, Runner] = {
 # --------------------------------------------------------------------------------------------------
 # the table
 # --------------------------------------------------------------------------------------------------
-
-
-def _fmt(x: Any, spec: str = ".3f") -> str:
-    if x is None or (isinstance(x, float) and not math.isfinite(x)):
-        return "-"
-    return format(x, spec)
-
-
-def _drift_cell(metrics: dict[str, Any], horizon: float, reinit: bool = False) -> str:
-    for d in metrics.get("drift", []):
-        if abs(d["horizon_s"] - horizon) < 1e-9:
-            if reinit:
-                return f"{_fmt(d['median_vel_reinit_m'], '.2f')} / {_fmt(d['p90_vel_reinit_m'], '.2f')}"
-            return f"{d['median_m']:.2f} / {d['p90_m']:.2f}"
-    return "-"
-
-
-def _cells(r: SuiteRow) -> list[str]:
-    m = r.metrics
-    if "loop_closure_m" in m:
-        return [
-            _fmt(m["duration_s"], ".1f"),
-            _fmt(m["stationary_pct"], ".0f"),
-            "-",
-            f"**{m['loop_closure_m']:.3f}** loop closure ({m['loop_closure_pct_of_walk']:.1f} % of "
-            f"~{m['walk_length_m']:g} m)",
-            "-",
-            "-",
-            "-",
-            "-",
-            *["-"] * (len(HORIZONS_S) + len(REINIT_HORIZONS_S)),
-            "-",
-            f"published {m['published_m']:.3f} m",
-        ]
-    acc = " / ".join(_fmt(a, ".1f") for a in m.get("accuracy_pct", [None] * 3))
-    att = m.get("att_rmse_deg")
-    bias = m.get("gyro_bias_rmse_b_radps")
-    pct = m.get("end_point_error_pct")
-    epe = f"{m['end_point_error_m']:.3f}" + (f" ({pct:.1f} %)" if pct is not None else "")
-    return [
-        _fmt(m["duration_s"], ".1f"),
-        _fmt(m["stationary_pct"], ".0f"),
-        _fmt(m["truth_path_length_m"], ".1f"),
-        epe,
-        acc,
-        _fmt(m["ate_m"], ".3f"),
-        _fmt(m.get("tilt_rmse_deg"), ".2f"),
-        "-" if att is None else f"{att[2]:.2f}",
-        *[_drift_cell(m, h) for h in HORIZONS_S],
-        *[_drift_cell(m, h, reinit=True) for h in REINIT_HORIZONS_S],
-        "-" if bias is None else " / ".join(f"{math.degrees(b):.3f}" for b in bias),
-        "",
-    ]
-
-
-_HEADER = [
-    "dataset",
-    "method",
-    "status",
-    "span (s)",
-    "still %",
-    "truth path (m)",
-    "end-point err (m)",
-    "accuracy x/y/z (%)",
-    "ATE (m)",
-    "roll/pitch (tilt) RMSE (deg)",
-    "yaw RMSE (deg)",
-    *[f"drift {h:g} s med / p90 (m)" for h in HORIZONS_S],
-    *[f"drift {h:g} s, velocity re-init, med / p90 (m)" for h in REINIT_HORIZONS_S],
-    "gyro bias RMSE x/y/z (deg/s)",
-    "reference / reason",
-]
-
-
-def _group_summary(rows: list[SuiteRow]) -> list[str]:
-    """One line per method for a group of segments: medians over the segments that ran."""
-    ok = [r for r in rows if r.status == "ok"]
-    bad = [r for r in rows if r.status != "ok"]
-    if not ok:
-        return ["-"] * (len(_HEADER) - 4) + ["; ".join(sorted({r.reason for r in bad}))[:200]]
-
-    def med(key: str, sub: int | None = None) -> float | None:
-        vals = []
-        for r in ok:
-            v = r.metrics.get(key)
-            if sub is not None and v is not None:
-                v = v[sub]
-            if v is not None:
-                vals.append(float(v))
-        return float(np.median(vals)) if vals else None
-
-    def drift(h: float, reinit: bool = False) -> str:
-        med_v, p90_v = [], []
-        suffix = "_vel_reinit_m" if reinit else "_m"
-        for r in ok:
-            for d in r.metrics.get("drift", []):
-                if abs(d["horizon_s"] - h) < 1e-9 and d["median" + suffix] is not None:
-                    med_v.append(d["median" + suffix])
-                    p90_v.append(d["p90" + suffix])
-        return f"{np.median(med_v):.2f} / {np.median(p90_v):.2f}" if med_v else "-"
-
-    epe, pct = med("end_point_error_m"), med("end_point_error_pct")
-    acc = " / ".join(_fmt(med("accuracy_pct", k), ".1f") for k in range(3))
-    return [
-        _fmt(med("duration_s"), ".1f"),
-        _fmt(med("stationary_pct"), ".0f"),
-        _fmt(med("truth_path_length_m"), ".1f"),
-        f"{_fmt(epe)} ({_fmt(pct, '.1f')} %)",
-        acc,
-        _fmt(med("ate_m")),
-        _fmt(med("tilt_rmse_deg"), ".2f"),
-        _fmt(med("att_rmse_deg", 2), ".2f"),
-        *[drift(h) for h in HORIZONS_S],
-        *[drift(h, reinit=True) for h in REINIT_HORIZONS_S],
-        "-",
-        f"median of {len(ok)} segments" + (f"; {len(bad)} failed" if bad else ""),
-    ]
-
-
-def _markdown(rows: Sequence[SuiteRow], data_dir: Path, methods: Sequence[str]) -> str:
-    lines = [
-        "# imunav on real recordings",
-        "",
-        f"Data: `{data_dir}` (see SOURCES.md there). Methods: {', '.join(methods)}. "
-        "Metrics: `imunav.evaluate` (origin-yaw alignment unless stated: truth's initial position and "
-        "yaw set to ours at the first common sample, roll/pitch never aligned). Drift after h s: our "
-        "position change over windows of h s minus the truth's, heading re-initialised at each window "
-        "start (not velocity, so it includes the velocity error accumulated before the window); the "
-        "'velocity re-init' columns also remove that velocity error at the window start. Windows every "
-        "min(h/2, 1 s); medians over segments for the ANSFL groups (per-segment rows in the JSON). "
-        "'still %': share of samples the stationary detector (Alg. 1) called at rest. Accuracy: the paper's "
-        "100 (1 - |final - true| / |true|) per axis on the final displacement, '-' where |true| < 0.1 m.",
-        "",
-        "| " + " | ".join(_HEADER) + " |",
-        "|" + "---|" * len(_HEADER),
-    ]
-    groups: dict[str, list[SuiteRow]] = {}
-    for r in rows:
-        groups.setdefault(r.group, []).append(r)
-    for group, grows in groups.items():
-        if len({r.dataset for r in grows}) > 1:  # a group of segments: one summary line per method
-            for m in methods:
-                mrows = [r for r in grows if r.method == m]
-                status = "ok" if any(r.status == "ok" for r in mrows) else mrows[0].status if mrows else "-"
-                lines.append("| " + " | ".join([f"{group} (all)", m, status, *_group_summary(mrows)]) + " |")
-            continue
-        for r in grows:
-            cells = _cells(r) if r.status == "ok" else ["-"] * (len(_HEADER) - 4) + [r.reason]
-            if r.status == "ok" and "calibrated on the first" in r.notes:
-                cells[-1] = (cells[-1] + "; " if cells[-1] else "") + "static= window (no static period)"
-            elif r.status == "ok" and "documented static" in r.notes:
-                cells[-1] = (cells[-1] + "; " if cells[-1] else "") + "static= documented 0-3 s"
-            lines.append("| " + " | ".join([r.dataset, r.method, r.status, *cells]) + " |")
-    lines += [
-        "",
-        "## Datasets",
-        "",
-        "| dataset | IMU file | truth / reference | alignment | notes |",
-        "|---|---|---|---|---|",
-    ]
-    seen: set[str] = set()
-    for r in rows:
-        key = r.group if len({x.dataset for x in groups[r.group]}) > 1 else r.dataset
-        if key in seen:
-            continue
-        seen.add(key)
-        notes, imu = r.notes or r.reason, r.imu_file
-        if key != r.dataset:
-            n = len({x.dataset for x in groups[r.group]})
-            imu = f"{n} segments, e.g. {r.imu_file}"
-            notes = next((x.notes for x in groups[r.group] if x.notes), notes)
-        lines.append(f"| {key} | {imu} | {r.truth} | {r.alignment} | {notes} |")
-    return "\n".join(lines) + "\n"
 
 
 def run_suite(
@@ -777,7 +479,7 @@ def run_suite(
         json_path=out_dir / "eval_real.json",
         data_dir=data_dir,
     )
-    result.markdown_path.write_text(_markdown(rows, data_dir, ctx.methods), encoding="utf-8")
+    result.markdown_path.write_text(suite_markdown(rows, data_dir, ctx.methods), encoding="utf-8")
     result.json_path.write_text(
         json.dumps(result.as_dict(), indent=1, default=_json_default), encoding="utf-8"
     )
@@ -792,3 +494,16 @@ def _json_default(obj: object) -> Any:
     if isinstance(obj, ImuNavError | Path):
         return str(obj)
     raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+__all__ = [
+    "DATASETS",
+    "HORIZONS_S",
+    "METHODS",
+    "REINIT_HORIZONS_S",
+    "XIO_PUBLISHED_M",
+    "Status",
+    "SuiteResult",
+    "SuiteRow",
+    "run_suite",
+]

@@ -1,0 +1,5 @@
+"""Applications built on the library: the real-data suite, the demo, the run summary.
+
+Top layer below the CLI: they compose readers, navigation, evaluation and reports, and nothing in
+the library imports them.
+"""
