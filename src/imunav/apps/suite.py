@@ -17,7 +17,6 @@ References used (what "truth" means in each row)
 
 from __future__ import annotations
 
-import json
 import math
 import time
 import warnings
@@ -34,9 +33,12 @@ from imunav.apps.suite_table import (
     Status,
     SuiteResult,
     SuiteRow,
+    short_error,
+    skipped_rows,
+    suite_json,
     suite_markdown,
 )
-from imunav.errors import CalibrationError, ImuNavError, ImuNavWarning
+from imunav.errors import CalibrationError, ImuNavWarning
 from imunav.evaluate import EvaluationReport, evaluate
 from imunav.records import GroundTruth, ImuLog, Trajectory
 from imunav.report.evaluation import plot_errors
@@ -76,16 +78,6 @@ def _rel(ctx: _Ctx, path: Path) -> str:
         return str(path)
 
 
-def _short_error(err: BaseException) -> str:
-    text = str(err).strip().splitlines()[0] if str(err).strip() else ""
-    return f"{type(err).__name__}: {text}"[:300]
-
-
-def _skip(dataset: str, group: str, methods: Sequence[str], reason: str) -> Iterator[SuiteRow]:
-    for m in methods:
-        yield SuiteRow(dataset=dataset, group=group, method=m, status="skipped", reason=reason)
-
-
 def _report_metrics(rep: EvaluationReport) -> dict[str, Any]:
     d = rep.as_dict()
     d.pop("alignment_rot")
@@ -120,7 +112,7 @@ def _per_method(
                 if fallback_kw is None:
                     raise
                 traj = _navigate(log, m, **fallback_kw)
-                why = _short_error(err).split(";")[0]
+                why = short_error(err).split(";")[0]
                 note = "; ".join(x for x in (note, f"{fallback_note} (automatic search: {why})") if x)
             metrics, rep, extra = work(traj)
             metrics["stationary_pct"] = 100.0 * float(np.mean(traj.stationary))
@@ -136,7 +128,7 @@ def _per_method(
             )
         except Exception as err:  # one dataset/method must never stop the suite
             yield replace(
-                base, method=m, status="failed", reason=_short_error(err), seconds=time.perf_counter() - t0
+                base, method=m, status="failed", reason=short_error(err), seconds=time.perf_counter() - t0
             )
 
 
@@ -153,7 +145,7 @@ def _guarded(
         for m in ctx.methods:
             if m not in done:
                 yield SuiteRow(
-                    dataset=dataset, group=group, method=m, status="failed", reason=_short_error(err)
+                    dataset=dataset, group=group, method=m, status="failed", reason=short_error(err)
                 )
 
 
@@ -197,7 +189,7 @@ def _euroc(ctx: _Ctx, name: str, imu: Path, gt: Path, truth_note: str, notes: st
         notes=notes,
     )
     if not imu.is_file() or not gt.is_file():
-        yield from _skip(name, name, ctx.methods, f"missing {imu} or {gt}")
+        yield from skipped_rows(name, name, ctx.methods, f"missing {imu} or {gt}")
         return
     log, truth = _read(imu), _read_truth(gt)
     if "state_groundtruth" in gt.name and truth.gyro_bias_b_radps is None:
@@ -254,7 +246,7 @@ def _px4(ctx: _Ctx) -> Iterator[SuiteRow]:
         notes="69 s, rotated by hand 2.4-6.3 s, else still; end-point error = final displacement",
     )
     if not path.is_file():
-        yield from _skip(name, name, ctx.methods, f"missing {path}")
+        yield from skipped_rows(name, name, ctx.methods, f"missing {path}")
         return
     log, truth = _read(path), read_px4_attitude_truth(path)
     yield from _per_method(ctx, base, log, _evaluated(truth))
@@ -298,7 +290,7 @@ def _xio(ctx: _Ctx) -> Iterator[SuiteRow]:
             f"{XIO_PUBLISHED_M[label]} m; settings: imunav.presets 'foot'",
         )
         if not path.is_file():
-            yield from _skip(name, name, ctx.methods, f"missing {path}")
+            yield from skipped_rows(name, name, ctx.methods, f"missing {path}")
             continue
 
         def rows(path: Path = path, base: SuiteRow = base, label: str = label) -> Iterator[SuiteRow]:
@@ -325,7 +317,7 @@ def _ansfl_nav_kw(log: ImuLog) -> dict[str, Any]:
 def _ansfl(ctx: _Ctx) -> Iterator[SuiteRow]:
     root = ctx.data_dir / "ansfl_quadrotor_dji_phantom4_xsens_dot"
     if not root.is_dir():
-        yield from _skip("ansfl", "ansfl", ctx.methods, f"missing {root}")
+        yield from skipped_rows("ansfl", "ansfl", ctx.methods, f"missing {root}")
         return
     note = (
         f"no static period: auto calibration fails; calibrated on the first {ANSFL_STATIC_S:g} s "
@@ -351,7 +343,7 @@ def _ansfl(ctx: _Ctx) -> Iterator[SuiteRow]:
                 notes="",
             )
             if not imu.is_file() or not gt.is_file():
-                yield from _skip(name, group, ctx.methods, f"missing {imu} or {gt}")
+                yield from skipped_rows(name, group, ctx.methods, f"missing {imu} or {gt}")
                 continue
 
             def rows(imu: Path = imu, gt: Path = gt, base: SuiteRow = base) -> Iterator[SuiteRow]:
@@ -391,7 +383,7 @@ def _bags(ctx: _Ctx) -> Iterator[SuiteRow]:
             "robot base's, not the IMU's (mounting differs), so the attitude columns are not IMU errors",
         )
         if not path.is_file():
-            yield from _skip(name, name, ctx.methods, f"missing {path}")
+            yield from skipped_rows(name, name, ctx.methods, f"missing {path}")
             continue
 
         def rows(path: Path = path, base: SuiteRow = base, topic: str = topic) -> Iterator[SuiteRow]:
@@ -470,7 +462,7 @@ def run_suite(
         warnings.simplefilter("ignore", ImuNavWarning)
         for key in keys:
             if not data_dir.is_dir():
-                rows.extend(_skip(key, key, ctx.methods, f"data folder {data_dir} not found"))
+                rows.extend(skipped_rows(key, key, ctx.methods, f"data folder {data_dir} not found"))
                 continue
             rows.extend(_guarded(ctx, key, key, lambda key=key: DATASETS[key](ctx)))  # type: ignore[misc]
     result = SuiteResult(
@@ -480,20 +472,8 @@ def run_suite(
         data_dir=data_dir,
     )
     result.markdown_path.write_text(suite_markdown(rows, data_dir, ctx.methods), encoding="utf-8")
-    result.json_path.write_text(
-        json.dumps(result.as_dict(), indent=1, default=_json_default), encoding="utf-8"
-    )
+    result.json_path.write_text(suite_json(result), encoding="utf-8")
     return result
-
-
-def _json_default(obj: object) -> Any:
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, ImuNavError | Path):
-        return str(obj)
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 
 __all__ = [

@@ -1,4 +1,4 @@
-"""The real-data suite's rows and its markdown table (``eval_real.md``).
+"""The real-data suite's rows, its markdown table (``eval_real.md``) and JSON (``eval_real.json``).
 
 :class:`SuiteRow` is one dataset x method result, :class:`SuiteResult` all of them;
 :func:`suite_markdown` renders the table (ANSFL segments summarised per group by their medians)
@@ -7,14 +7,16 @@ and the dataset notes with :func:`imunav.report.document.markdown_table`.
 
 from __future__ import annotations
 
+import json
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 
+from imunav.errors import ImuNavError
 from imunav.report.document import markdown_table
 
 Status = Literal["ok", "skipped", "failed"]
@@ -217,6 +219,33 @@ def _group_summary(rows: list[SuiteRow]) -> list[str]:
     ]
 
 
+def short_error(err: BaseException) -> str:
+    """``TypeName: first line of the message`` (at most 300 characters), for a row's reason."""
+    text = str(err).strip().splitlines()[0] if str(err).strip() else ""
+    return f"{type(err).__name__}: {text}"[:300]
+
+
+def skipped_rows(dataset: str, group: str, methods: Sequence[str], reason: str) -> Iterator[SuiteRow]:
+    """One ``skipped`` row per method, with the reason."""
+    for m in methods:
+        yield SuiteRow(dataset=dataset, group=group, method=m, status="skipped", reason=reason)
+
+
+def suite_json(result: SuiteResult) -> str:
+    """``eval_real.json``: every row as plain JSON (numpy scalars and arrays, paths, errors as text)."""
+    return json.dumps(result.as_dict(), indent=1, default=_json_default)
+
+
+def _json_default(obj: object) -> Any:
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, ImuNavError | Path):
+        return str(obj)
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
 def suite_markdown(rows: Sequence[SuiteRow], data_dir: Path, methods: Sequence[str]) -> str:
     """``eval_real.md``: the results table (one row per dataset x method) and the datasets table."""
     intro = (
@@ -272,4 +301,14 @@ def suite_markdown(rows: Sequence[SuiteRow], data_dir: Path, methods: Sequence[s
     return "\n\n".join(parts) + "\n"
 
 
-__all__ = ["HORIZONS_S", "REINIT_HORIZONS_S", "Status", "SuiteResult", "SuiteRow", "suite_markdown"]
+__all__ = [
+    "HORIZONS_S",
+    "REINIT_HORIZONS_S",
+    "Status",
+    "SuiteResult",
+    "SuiteRow",
+    "short_error",
+    "skipped_rows",
+    "suite_json",
+    "suite_markdown",
+]
