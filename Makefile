@@ -9,15 +9,21 @@ OUT    ?= out
 
 .PHONY: setup demo test lint typecheck pytest bench eval-real accuracy reproduce lock clean
 
+# The first `make setup` takes ~1-2 min and is quiet by itself (pip --quiet, numba compiling):
+# say what runs, so the silence does not read as a hang.
 $(STAMP): pyproject.toml constraints.txt
+	@echo "imunav: installing dependencies into $(VENV) (one-time, ~1 min)..."
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt -e '.[dev]'
+	@echo "imunav: compiling the numba kernels once (~40 s on 2 cores; cached on disk for later runs)..."
 	$(BIN)/python -m imunav.warmup
 	touch $(STAMP)
+	@echo "imunav: setup done ($(VENV))"
 
 setup: $(STAMP)
 
 demo: setup
+	@echo "imunav: running the demo on the embedded sample data into $(OUT)/demo..."
 	$(BIN)/imunav demo -o $(OUT)/demo
 
 lint: setup
