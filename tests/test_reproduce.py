@@ -40,10 +40,39 @@ def test_paper_accuracy_formula_reproduces_the_papers_own_numbers() -> None:
     assert acc_y == pytest.approx(96.24, abs=0.01)
 
 
-def test_paper_numbers_carry_their_section() -> None:
+PAPER_TEXT = (
+    Path(__file__).resolve().parents[1].parent
+    / "shared"
+    / "paper"
+    / "lasmadi2017-inertial-navigation-quadrotor-kf-drift-compensation.txt"
+)
+
+
+def _printed_forms(value: float) -> set[str]:
+    """How a number may be printed exactly (decimals, shortest, exponent, 1/n); no rounded forms."""
+    forms = {f"{value:.{d}f}" for d in range(6)} | {repr(value), f"{value:g}", f"{value:.4e}"}
+    exact = {f for f in forms if float(f) == value}
+    if 0 < value < 1 and (1 / value).is_integer():  # Table 1's exponents, printed (0.00617)^{1/4}
+        exact.add(f"1/{int(1 / value)}")
+    return exact | {f.replace("-", "\N{MINUS SIGN}") for f in exact}
+
+
+def test_every_paper_constant_is_printed_in_the_paper() -> None:
+    """Each number of PAPER appears in the paper's text as a whole number token (a transcription check).
+
+    A typo in a constant (1.9652 for 1.9625) is not found. Small integers (k = 1, 10) are weak checks.
+    """
+    if not PAPER_TEXT.is_file():
+        pytest.skip(f"paper text {PAPER_TEXT} not present")
+    text = PAPER_TEXT.read_text(encoding="utf-8")
+
+    def printed(value: float) -> bool:
+        return any(re.search(rf"(?<![\d.]){re.escape(f)}(?!\d)", text) for f in _printed_forms(value))
+
     assert all(v.section and v.what for v in PAPER.values())
-    assert paper("table1.r4.k") == 10
-    assert paper("table1.r4.final_x_m") == paper("translation.kf_x_m")
+    missing = {k: v.value for k, v in PAPER.items() if not printed(v.value)}
+    assert not missing, f"not printed in the paper: {missing}"
+    assert not printed(1.9652)  # the check can fail: a transposed Table 1 / §3.3 number is absent
 
 
 def test_paper_scenarios_have_713_samples_at_100_hz() -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 import pytest
@@ -52,6 +53,14 @@ def test_unknown_dataset_key(tmp_path: Path) -> None:
         run_suite(tmp_path, tmp_path, only=["nope"])
 
 
+def _published_from_sources() -> dict[str, float]:
+    """The Gait-Tracking authors' end-point errors as SOURCES.md states them ("82 mm and 421 mm"), m."""
+    text = (DATA / "SOURCES.md").read_text(encoding="utf-8")
+    found = re.search(r"published result is (\d+) mm and (\d+) mm", text)
+    assert found, "SOURCES.md no longer states the xio published result"
+    return {"short_walk": int(found[1]) / 1000, "long_walk": int(found[2]) / 1000}
+
+
 @pytest.mark.realdata
 def test_real_subset(tmp_path: Path) -> None:
     """PX4 bench log, both xio walks and EuRoC V1_02 (~5 s); the full suite is `make eval-real`.
@@ -83,12 +92,19 @@ def test_real_subset(tmp_path: Path) -> None:
 
     for label in ("short_walk", "long_walk"):
         zvc, raw = res.row(f"xio_{label}", "kf-zvc").metrics, res.row(f"xio_{label}", "raw").metrics
-        assert zvc["published_m"] == XIO_PUBLISHED_M[label]
         assert zvc["loop_closure_m"] < raw["loop_closure_m"]
 
     md = res.markdown_path.read_text()
-    assert "published 0.082 m" in md
-    assert "published 0.421 m" in md
+    for label, published_m in _published_from_sources().items():
+        # the authors' figure from SOURCES.md is the one the suite prints in the xio rows
+        assert XIO_PUBLISHED_M[label] == pytest.approx(published_m)
+        xio_rows = [
+            line
+            for line in md.splitlines()
+            if line.startswith((f"| xio_{label} | raw |", f"| xio_{label} | kf-zvc |"))
+        ]
+        assert len(xio_rows) == 2
+        assert all(f"published {published_m:.3f} m |" in line for line in xio_rows)
     assert "origin-yaw" in md
     rows = json.loads(res.json_path.read_text())["rows"]
     assert {r["dataset"] for r in rows} == {"px4_sample", "xio_short_walk", "xio_long_walk", "euroc_V1_02"}
