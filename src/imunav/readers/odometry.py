@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from imunav.errors import ReaderError
 from imunav.records import GroundTruth
 
 
@@ -31,6 +32,11 @@ def read_odometry_truth(path: str | Path, topic: str) -> GroundTruth:
     GroundTruth
         ``t_s`` (n,) header stamps, s; ``pos_w_m`` (n, 3) in the odometry frame, m;
         ``quat_wxyz`` (n, 4) or None.
+
+    Raises
+    ------
+    ReaderError
+        No message on ``topic`` (the message names the topics the bag has).
     """
     from rosbags.highlevel import AnyReader
 
@@ -40,6 +46,9 @@ def read_odometry_truth(path: str | Path, topic: str) -> GroundTruth:
     quat: list[list[float]] = []
     with AnyReader([p]) as reader:
         conns = [c for c in reader.connections if c.topic == topic]
+        if not conns:  # rosbags reads every connection when given none
+            topics = ", ".join(sorted({c.topic for c in reader.connections}))
+            raise ReaderError(f"{p}: no message on {topic!r}; topics: {topics}")
         for conn, _t_ns, raw in reader.messages(connections=conns):
             msg: Any = reader.deserialize(raw, conn.msgtype)
             stamp = msg.header.stamp
@@ -47,6 +56,8 @@ def read_odometry_truth(path: str | Path, topic: str) -> GroundTruth:
             t.append(stamp.sec + stamp.nanosec * 1e-9)
             pos.append([pp.x, pp.y, pp.z])
             quat.append([q.w, q.x, q.y, q.z])
+    if not t:
+        raise ReaderError(f"{p}: no message on {topic!r}")
     ta = np.asarray(t)
     order = np.argsort(ta, kind="stable")
     ta = ta[order]
