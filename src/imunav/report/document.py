@@ -26,11 +26,13 @@ def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
         Column titles.
     rows : sequence of sequence of str
         Formatted cells, one sequence per row (a row may be shorter or longer than the header;
-        it is written as given).
+        it is written as given). A ``|`` inside a cell is escaped (``\\|``) so it cannot split it.
     """
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(lines)
+
+    def line(cells: Sequence[str]) -> str:
+        return "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"
+
+    return "\n".join([line(header), "|" + "---|" * len(header), *(line(r) for r in rows)])
 
 
 def inline_html(text: str) -> str:
