@@ -321,12 +321,8 @@ def test_real_robot_localization_bag() -> None:
     np.testing.assert_array_equal(log.t_s, slow.t_s)
 
 
-def test_sqlite_pending_write_ahead_log_falls_back_to_rosbags(tmp_path: Path) -> None:
-    """A bag whose last writes are still in its -wal file (recording not closed cleanly).
-
-    The direct walker reads the main file only, so it steps aside; rosbags opens bags read-only
-    and immutable, so it too reads the main file (all 300 messages), which is what we return.
-    """
+def _bag_with_pending_wal(tmp_path: Path, kind_of_change: str) -> Path:
+    """A bag of 300 messages whose last writes are still in its -wal file (recording not closed cleanly)."""
     import shutil
 
     path = write_bag(tmp_path, "sqlite3", samples(n=300))
@@ -334,14 +330,41 @@ def test_sqlite_pending_write_ahead_log_falls_back_to_rosbags(tmp_path: Path) ->
     con = sqlite3.connect(db)
     con.execute("PRAGMA journal_mode=WAL")
     con.execute("PRAGMA wal_autocheckpoint=0")
-    con.execute("DELETE FROM messages WHERE id > 250")
+    if kind_of_change == "delete":
+        con.execute("DELETE FROM messages WHERE id > 250")
+    else:  # the recorder's last 40 messages: rows written after the main file was last synced
+        con.execute("CREATE TEMP TABLE keep AS SELECT * FROM messages WHERE id > 260")
+        con.execute("DELETE FROM messages WHERE id > 260")
+        con.commit()
+        con.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+        con.execute("INSERT INTO messages SELECT * FROM keep")
     con.commit()
     wal = db.with_name(db.name + "-wal")
-    shutil.copy(db, tmp_path / "pending-db")  # the main file still holds all 300 messages
+    shutil.copy(db, tmp_path / "pending-db")
     shutil.copy(wal, tmp_path / "pending-wal")  # closing would checkpoint and remove it
     con.close()
     shutil.copy(tmp_path / "pending-db", db)
     shutil.copy(tmp_path / "pending-wal", wal)
-    log = read_rosbag(path)
-    assert log.meta["decoder"] != "sqlite-direct"
-    _assert_same_log(log, read_rosbag(path, direct=False))
+    return path
+
+
+@pytest.mark.parametrize(("change", "expected"), [("delete", 250), ("append", 300)])
+@pytest.mark.parametrize("direct", [True, False])
+def test_sqlite_pending_write_ahead_log_is_read(
+    tmp_path: Path, change: str, expected: int, direct: bool
+) -> None:
+    """The messages in a -wal file count (issue 11.3: they were dropped quietly, exit 0); input untouched."""
+    path = _bag_with_pending_wal(tmp_path, change)
+    db = _db3(path)
+    before = {f.name: f.read_bytes() for f in path.iterdir()}
+    if change == "append":  # the main file alone holds only the first 260
+        assert sqlite3.connect(f"file:{db}?immutable=1", uri=True).execute(
+            "SELECT count(*) FROM messages"
+        ).fetchone() == (260,)
+    with pytest.warns(ImuNavWarning, match=r"read the messages still in .*db3-wal"):
+        log = read_rosbag(path, direct=direct)
+    assert len(log) == expected
+    data = samples(n=300)
+    np.testing.assert_array_equal(log.gyro_b_radps, data["gyro"][:expected])
+    assert log.meta["source"] == str(path)
+    assert {f.name: f.read_bytes() for f in path.iterdir()} == before  # nothing written next to the input

@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 
 from imunav.errors import ReaderError
 from imunav.readers.common import build_imu_log, row_namer, warn
-from imunav.readers.sqlitebag import read_direct
+from imunav.readers.sqlitebag import copy_with_wal_applied, pending_wal, read_direct
 from imunav.records import ImuLog
 
 IMU_TYPE: Final = "sensor_msgs/msg/Imu"
@@ -154,6 +154,8 @@ def read_rosbag(
     from rosbags.typesys import Stores, get_typestore
 
     source = Path(path)
+    if pending := pending_wal(source):
+        return _read_with_wal(source, pending, topic=topic, fast=fast, direct=direct)
     found = read_direct(source, topic, imu_type=IMU_TYPE, choose=_choose_topic) if fast and direct else None
     if found is not None:
         got = Decoded.of(found.stamp_ns, found.gyro, found.accel, found.frame_ids)
@@ -182,6 +184,36 @@ def read_rosbag(
             f"{source}: cannot read the bag, it may be truncated or corrupt ({_short(err)})"
         ) from err
     return _build(source, topic, decoded, np.asarray(rec, dtype=np.int64), ros2, decoder)
+
+
+def _read_with_wal(
+    source: Path, pending: list[Path], *, topic: str | None, fast: bool, direct: bool
+) -> ImuLog:
+    """Read a bag whose last messages are still in a ``-wal`` file, from a temporary copy with it applied."""
+    import sqlite3
+    import tempfile
+
+    names = ", ".join(f"{p.name}-wal" for p in pending)
+    with tempfile.TemporaryDirectory(prefix="imunav-wal-") as tmp:
+        try:
+            copy = copy_with_wal_applied(source, Path(tmp))
+        except (OSError, sqlite3.Error) as err:
+            raise ReaderError(
+                f"{source}: its last messages are in {names} (a recording not closed cleanly), and applying "
+                f"that write-ahead log to a temporary copy failed ({_short(err)}); "
+                "free space in the temp folder or checkpoint a copy with sqlite3"
+            ) from err
+        try:
+            log = read_rosbag(copy, topic=topic, fast=fast, direct=direct)
+        except ReaderError as err:
+            raise ReaderError(str(err).replace(str(copy), str(source))) from err
+        inner = [w.replace(str(copy), str(source)) for w in log.meta.get("warnings", [])]
+    note = (
+        f"{source}: read the messages still in {names} (a recording not closed cleanly) "
+        "by applying that write-ahead log to a temporary copy; the input was not changed"
+    )
+    warn(note, [])
+    return log.with_meta(source=str(source), wal_applied=[str(p) for p in pending], warnings=[note, *inner])
 
 
 def _build(

@@ -281,6 +281,54 @@ def storage_files(source: Path) -> tuple[list[Path], dict[str, str | None]] | No
     return [source], {r[0]: r[1] for r in rows}
 
 
+def pending_wal(source: Path) -> list[Path]:
+    """The ``.db3`` files of a ROS 2 bag (folder or file) that have a non-empty ``-wal`` file beside them.
+
+    A recording that was not closed cleanly (killed recorder, power loss, still running) keeps its
+    last messages in ``NAME.db3-wal``; both rosbags and the direct walker open the database
+    immutable and would not see them.
+    """
+    dbs = sorted(source.glob("*.db3")) if source.is_dir() else [source] if source.suffix == ".db3" else []
+    out = []
+    for db in dbs:
+        wal = db.with_name(db.name + "-wal")
+        if wal.is_file() and wal.stat().st_size > 0:
+            out.append(db)
+    return out
+
+
+def copy_with_wal_applied(source: Path, into: Path) -> Path:
+    """A copy of the bag in folder ``into`` with every pending ``-wal`` checkpointed into its ``.db3``.
+
+    The input is never written: the ``.db3`` and its ``-wal`` are copied, and SQLite itself replays
+    the log into the copy (``PRAGMA wal_checkpoint(TRUNCATE)``). Returns the path to read instead
+    of ``source`` (a folder or a ``.db3`` file, as ``source``).
+    """
+    import shutil
+
+    if source.is_dir():
+        target = into / source.name
+        target.mkdir()
+        for f in source.iterdir():
+            if f.is_file() and not f.name.endswith("-shm"):
+                shutil.copy2(f, target / f.name)
+    else:
+        target = into / source.name
+        shutil.copy2(source, target)
+        wal = source.with_name(source.name + "-wal")
+        shutil.copy2(wal, target.with_name(target.name + "-wal"))
+    for db in pending_wal(target):
+        con = sqlite3.connect(db)
+        try:
+            busy, _log, _done = con.execute("PRAGMA wal_checkpoint(TRUNCATE)").fetchone()
+            con.execute("PRAGMA journal_mode=DELETE")
+        finally:
+            con.close()
+        if busy:
+            raise ReaderError(f"{source}: cannot apply the pending write-ahead log of {db.name}")
+    return target
+
+
 def _connect(path: Path) -> sqlite3.Connection:
     return sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro&immutable=1", uri=True)
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import os
 from pathlib import Path
 from typing import Any, Final
 
@@ -37,6 +38,56 @@ def _walk_messages(buf: NDArray[np.uint8]) -> int:
     while pos + 3 <= n:
         pos += 3 + (int(buf[pos]) | (int(buf[pos + 1]) << 8))
     return pos
+
+
+class RunawayRead(Exception):  # noqa: N818 - a signal raised inside pyulog's loop, reworded by the caller
+    """pyulog read far more than the file holds: it is looping on a corrupt file."""
+
+
+class BoundedFile(io.RawIOBase):
+    """A read-only file that stops a parser that re-reads the same bytes without end.
+
+    pyulog recovers from a corrupt message by seeking back and stepping one byte; near the end of a
+    file whose junk claims messages longer than what is left, that step goes back before where it
+    started and the parser loops for ever (a ``ULog`` magic followed by a repeated byte is enough).
+    Every read is counted: more than ``max_short_reads`` reads that hit the end of the file, or more
+    bytes read than ``read_factor`` times the file size (+ 64 MiB), raise :class:`RunawayRead`.
+    A sound log hits the end of the file once or twice and reads each byte about once.
+    """
+
+    def __init__(
+        self, raw: io.BufferedReader, size: int, *, read_factor: int = 64, max_short_reads: int = 64
+    ):
+        super().__init__()
+        self._raw = raw
+        self._budget = read_factor * size + (64 << 20)
+        self._short_left = max_short_reads
+
+    def readable(self) -> bool:
+        return True
+
+    def seekable(self) -> bool:
+        return True
+
+    def seek(self, offset: int, whence: int = 0) -> int:
+        return self._raw.seek(offset, whence)
+
+    def tell(self) -> int:
+        return self._raw.tell()
+
+    def read(self, size: int | None = -1) -> bytes:
+        data = self._raw.read(size)
+        self._budget -= len(data)
+        if size is not None and size > len(data) >= 0 and size > 0:
+            self._short_left -= 1
+        if self._budget < 0 or self._short_left < 0:
+            raise RunawayRead
+        return data
+
+    def readinto(self, buffer: Any) -> int:
+        data = self.read(len(buffer))
+        buffer[: len(data)] = data
+        return len(data)
 
 
 def ends_mid_message(path: Path) -> bool:
@@ -73,7 +124,11 @@ def read_ulog(path: str | Path, *, multi_id: int | None = None) -> ImuLog:
     chatter = io.StringIO()  # pyulog prints its warnings; keep them for meta instead
     try:
         with source.open("rb") as fh, contextlib.redirect_stdout(chatter):  # closed even when pyulog fails
-            ulog = ULog(fh, [TOPIC])
+            ulog = ULog(BoundedFile(fh, os.fstat(fh.fileno()).st_size), [TOPIC])
+    except RunawayRead as err:
+        raise ReaderError(
+            f"{source}: not a readable ULog (corrupt: the parser kept re-reading the same bytes, stopped)"
+        ) from err
     except Exception as err:  # pyulog raises ULogException, TypeError, struct.error, ... on bad files
         raise ReaderError(f"{source}: not a readable ULog ({_short(err)})") from err
     instances = {d.multi_id: d for d in ulog.data_list if d.name == TOPIC}
