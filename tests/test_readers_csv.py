@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from imunav.errors import ImuNavWarning, ReaderError, SettingsError, UnitsError
+from imunav.errors import DataQualityError, ImuNavWarning, ReaderError, SettingsError, UnitsError
 from imunav.frames import STANDARD_GRAVITY_MPS2
 from imunav.readers import read
 from imunav.readers.csvlog import read_csv
@@ -169,17 +169,38 @@ def test_unknown_written_unit(tmp_path: Path) -> None:
 
 
 def test_plausibility_warning_rad_vs_deg_and_g(tmp_path: Path) -> None:
-    # deg/s data labelled rad/s, g data labelled m/s^2: flagged, not changed
+    # deg/s data labelled rad/s, g data labelled m/s^2: flagged, not changed; the header says the
+    # unit, so no flag is suggested (it would contradict the header: issue 11.9)
     text = simple_csv(
-        "t [s],gx [rad/s],gy [rad/s],gz [rad/s],ax [m/s2],ay [m/s2],az [m/s2]", g_scale=300, a_scale=1 / 9.81
+        "t [s],gx [rad/s],gy [rad/s],gz [rad/s],ax [m/s2],ay [m/s2],az [m/s2]", g_scale=150, a_scale=1 / 9.81
     )
     with pytest.warns(ImuNavWarning) as record:
         log = read(write_text(tmp_path, text))
     messages = " ".join(str(w.message) for w in record)
-    assert "--gyro-units deg/s" in messages
-    assert "--accel-units g" in messages
-    np.testing.assert_allclose(log.gyro_b_radps[0, 0], 30.0)  # unchanged
+    assert "max |gyro| is 45 rad/s after reading it as rad/s" in messages
+    assert "the header says rad/s: check the file" in messages
+    assert "the header says m/s2: check the file" in messages
+    assert "--gyro-units" not in messages
+    assert "--accel-units" not in messages
+    np.testing.assert_allclose(log.gyro_b_radps[0, 0], 15.0)  # unchanged
     assert any("median |accel|" in w for w in log.meta["warnings"])
+    # units from the user: the flag is the way out, and it is named
+    text = simple_csv("t,gx,gy,gz,ax,ay,az", g_scale=150, a_scale=1 / 9.81)
+    with pytest.warns(ImuNavWarning) as record:
+        read(write_text(tmp_path, text, "b.csv"), time_units="s", gyro_units="rad/s", accel_units="m/s2")
+    messages = " ".join(str(w.message) for w in record)
+    assert "give --gyro-units deg/s" in messages
+    assert "give --accel-units g" in messages
+
+
+def test_beyond_range_is_refused_with_the_unit_hint(tmp_path: Path) -> None:
+    text = simple_csv("t [s],gx [rad/s],gy [rad/s],gz [rad/s],ax [m/s2],ay [m/s2],az [m/s2]", g_scale=300)
+    with pytest.raises(
+        DataQualityError,
+        match=r"line 2 \(t=0.000000 s\), column 'gz \[rad/s\]': 90 rad/s "
+        r"is beyond any IMU's range .*the header says rad/s",
+    ):
+        read(write_text(tmp_path, text))
 
 
 def test_xsens_dot_layout_units(tmp_path: Path) -> None:
@@ -190,9 +211,9 @@ def test_xsens_dot_layout_units(tmp_path: Path) -> None:
     np.testing.assert_allclose(log.gyro_b_radps[0], [math.pi, 0, -math.pi / 2], rtol=1e-15)
     np.testing.assert_allclose(log.accel_b_mps2[0], [0.1, 0.2, 9.8])
     # the layout's unit is a default, not a written unit: the user may override it
-    with pytest.warns(ImuNavWarning, match=r"max \|gyro\| is 180 rad/s"):  # and it is flagged
-        log2 = read(write_text(tmp_path, "\n".join([header, *rows]) + "\n", "b.csv"), gyro_units="rad/s")
-    np.testing.assert_allclose(log2.gyro_b_radps[0, 0], 180.0)
+    # and 180 rad/s is refused as beyond any gyro's range, naming the flag that reads it as deg/s
+    with pytest.raises(DataQualityError, match=r"180 rad/s is beyond .*give --gyro-units deg/s"):
+        read(write_text(tmp_path, "\n".join([header, *rows]) + "\n", "b.csv"), gyro_units="rad/s")
 
 
 def test_pandas_index_column_ignored(tmp_path: Path) -> None:

@@ -38,3 +38,7 @@ class EvaluationError(ImuNavError):
 
 class ImuNavWarning(UserWarning):
     """A repair was made (a bad row dropped, a gap flagged); the result is still usable."""
+
+
+class DataQualityError(ReaderError):
+    """Samples that cannot be trusted: beyond any sensor's range, clipped, frozen, too many spikes."""

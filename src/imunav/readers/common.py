@@ -4,19 +4,23 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, Final
 
 import numpy as np
 from numpy.typing import NDArray
 
 from imunav.errors import ImuNavWarning, ReaderError, RecordError
-from imunav.readers.units import plausibility_warnings
+from imunav.gaps import MAX_GAP_PERIODS
+from imunav.gaps import find_gaps as gap_steps
+from imunav.quality import QualitySettings, check_quality
+from imunav.readers.units import plausibility_warnings, unit_hint
 from imunav.records import FloatArray, ImuLog
 
-#: A step longer than this many median steps is a gap (flagged, not an error).
-GAP_FACTOR = 5.0
+#: A step longer than this many median steps is a gap (the log is split there by ``imunav run``).
+GAP_FACTOR = MAX_GAP_PERIODS
 
 RowName = Callable[[int], str]
+DEFAULT_QUALITY: Final = QualitySettings()
 
 
 def warn(message: str, notes: list[str]) -> None:
@@ -58,7 +62,7 @@ def drop_duplicates(
     if back.size:
         k = int(back[0]) + 1
         raise ReaderError(
-            f"{source}: {name_row(k)}: time goes backwards ({t[k]!r} after {t[k - 1]!r}); "
+            f"{source}: {name_row(k)}: time goes backwards ({float(t[k])!r} after {float(t[k - 1])!r}); "
             "sort the file or cut it at that point"
         )
     same = np.flatnonzero(steps == 0) + 1
@@ -67,8 +71,8 @@ def drop_duplicates(
     if differ.size:
         k = int(differ[0])
         raise ReaderError(
-            f"{source}: {name_row(k)} repeats the time stamp {t[k]!r} of {name_row(k - 1)} with different "
-            "readings; remove one of the two"
+            f"{source}: {name_row(k)} repeats the time stamp {float(t[k])!r} of {name_row(k - 1)} "
+            "with different readings; remove one of the two"
         )
     keep = np.ones(t.size, dtype=bool)
     keep[same] = False
@@ -79,14 +83,10 @@ def drop_duplicates(
 
 def find_gaps(source: object, t: FloatArray, notes: list[str]) -> list[tuple[float, float]]:
     """Steps longer than ``GAP_FACTOR`` median steps, as (t_start, t_end) pairs; warn once if any."""
-    steps = np.diff(t)
-    if steps.size < 2:
-        return []
-    limit = GAP_FACTOR * float(np.median(steps))
-    idx = np.flatnonzero(steps > limit)
-    gaps = [(float(t[k]), float(t[k + 1])) for k in idx]
+    found = gap_steps(t, GAP_FACTOR)
+    gaps = [(float(t[k - 1]), float(t[k])) for k, _ in found]
     if gaps:
-        worst = float(steps[idx].max())
+        worst = max(dt for _, dt in found)
         warn(
             f"{source}: {len(gaps)} gap(s) longer than {GAP_FACTOR:g} median steps "
             f"(longest {worst:.4g} s, first at t={gaps[0][0]:.6f} s); see meta['gaps']",
@@ -106,6 +106,7 @@ def build_imu_log(
     name_row: RowName,
     notes: list[str] | None = None,
     check_units: bool = True,
+    quality: QualitySettings | None = DEFAULT_QUALITY,
 ) -> ImuLog:
     """Run the shared checks and build the :class:`ImuLog`.
 
@@ -127,6 +128,9 @@ def build_imu_log(
         Warnings already emitted by the reader (e.g. a dropped truncated line).
     check_units : bool
         Add unit plausibility warnings (off where the format fixes the units).
+    quality : QualitySettings or None
+        Limits of :func:`imunav.quality.check_quality` (spikes repaired; out of range, clipped,
+        frozen refused); None skips the checks.
     """
     notes = [] if notes is None else notes
     if t_s.size == 0:
@@ -138,8 +142,28 @@ def build_imu_log(
     keep = drop_duplicates(source, t_s, gyro_b_radps, accel_b_mps2, name_row=name_row, notes=notes)
     if keep is not None:
         t_s, gyro_b_radps, accel_b_mps2 = t_s[keep], gyro_b_radps[keep], accel_b_mps2[keep]
+    if quality is not None:
+        if keep is not None:
+            kept = np.flatnonzero(keep)
+            name_row = _renumbered(name_row, kept)
+        units, origin = meta.get("units", {}), meta.get("units_source", {})
+        hints = (unit_hint("gyro", "deg/s", units, origin), unit_hint("accel", "g", units, origin))
+        gyro_b_radps, accel_b_mps2, repaired = check_quality(
+            source,
+            t_s,
+            gyro_b_radps,
+            accel_b_mps2,
+            names=names,
+            name_row=name_row,
+            settings=quality,
+            range_hints=hints if check_units else ("", ""),
+        )
+        for msg in repaired:
+            warn(msg, notes)
     if check_units:
-        for msg in plausibility_warnings(t_s, gyro_b_radps, accel_b_mps2, meta.get("units", {})):
+        for msg in plausibility_warnings(
+            t_s, gyro_b_radps, accel_b_mps2, meta.get("units", {}), meta.get("units_source", {})
+        ):
             warn(f"{source}: {msg}", notes)
     gaps = find_gaps(source, t_s, notes)
     meta = {**meta, "warnings": list(notes), "gaps": gaps, "n_samples": int(t_s.size)}
@@ -147,3 +171,8 @@ def build_imu_log(
         return ImuLog(t_s, gyro_b_radps, accel_b_mps2, meta)
     except RecordError as err:  # e.g. two stamps equal after conversion to float seconds
         raise ReaderError(f"{source}: {err}") from err
+
+
+def _renumbered(name_row: RowName, kept: NDArray[np.intp]) -> RowName:
+    """Names of the rows left after dropping some: row k of the kept ones is row ``kept[k]`` of the file."""
+    return lambda k: name_row(int(kept[k]))

@@ -81,8 +81,26 @@ def missing_units_message(path: object, missing: dict[Kind, str]) -> str:
     return f"{path}: cannot tell the units of " + ", ".join(parts) + " from the header; give the flags"
 
 
+def unit_hint(kind: Kind, other: str, units: dict[str, str], sources: dict[str, str]) -> str:
+    """What to do when ``kind`` looks like unit ``other``: a flag only where a flag can change the unit.
+
+    A unit written in the header cannot be overridden (the flag would contradict it), and a bag or
+    ULog fixes its units, so there the message points at the file instead of at a flag.
+    """
+    origin = sources.get(kind, "user")
+    if origin == "header":
+        return f"the header says {units.get(kind)}: check the file"
+    if origin in {"message", "ulog"}:
+        return f"the {origin} format fixes {units.get(kind)}: check the recording"
+    return f"if the file is in {other}, give {FLAGS[kind]} {other}"
+
+
 def plausibility_warnings(
-    t_s: FloatArray, gyro_b_radps: FloatArray, accel_b_mps2: FloatArray, units: dict[str, str]
+    t_s: FloatArray,
+    gyro_b_radps: FloatArray,
+    accel_b_mps2: FloatArray,
+    units: dict[str, str],
+    sources: dict[str, str] | None = None,
 ) -> list[str]:
     """Messages for data that look like another unit than the one used (flags only, nothing changed).
 
@@ -94,31 +112,40 @@ def plausibility_warnings(
         Rates and specific forces after conversion to SI.
     units : dict
         The canonical units used for ``time``, ``gyro``, ``accel``.
+    sources : dict, optional
+        Where each unit came from (``header``, ``user``, ``layout ...``, ``message``, ``ulog``): a
+        flag is suggested only where a flag can change the unit (not against a header or a bag).
     """
+    sources = sources or {}
+
+    def hint(kind: Kind, other: str) -> str:
+        return unit_hint(kind, other, units, sources)
+
     out: list[str] = []
     step = max(1, t_s.size // 100_000)  # a flag needs no more than 1e5 samples
     a = accel_b_mps2[::step]
     g_med = float(np.median(np.sqrt(a[:, 0] ** 2 + a[:, 1] ** 2 + a[:, 2] ** 2)))
     if 0.5 * STANDARD_GRAVITY_MPS2 > g_med > 0.05 * STANDARD_GRAVITY_MPS2:
         out.append(
-            f"median |accel| is {g_med:.3g} m/s^2 after reading it as {units['accel']}: "
-            "if the file is in g, give --accel-units g"
+            f"median |accel| is {g_med:.3g} m/s^2 after reading it as {units['accel']}: " + hint("accel", "g")
         )
     elif g_med > 3.0 * STANDARD_GRAVITY_MPS2:
         out.append(
             f"median |accel| is {g_med:.3g} m/s^2 after reading it as {units['accel']}: "
-            "if the file is in m/s^2, give --accel-units m/s2"
+            + hint("accel", "m/s2")
         )
     w_max = float(np.max(np.abs(gyro_b_radps)))
     if w_max > 40.0:  # 2000 deg/s (the largest usual MEMS range) is 34.9 rad/s
         out.append(
             f"max |gyro| is {w_max:.3g} rad/s after reading it as {units['gyro']} "
-            "(beyond any MEMS gyro range): if the file is in deg/s, give --gyro-units deg/s"
+            "(beyond any MEMS gyro range): " + hint("gyro", "deg/s")
         )
     dt = float(np.median(np.diff(t_s[: 100_000 + 1])))
     if dt > 1.0 or dt < 1e-5:
+        origin = sources.get("time", "user")
+        check = "check --time-units" if origin not in {"header", "message", "ulog"} else "check the file"
         out.append(
             f"median time step is {dt:.3g} s after reading time as {units['time']} "
-            "(an IMU samples at 1 Hz..100 kHz): check --time-units"
+            f"(an IMU samples at 1 Hz..100 kHz): {check}"
         )
     return out
