@@ -133,3 +133,57 @@ def test_ros2_bag_round_trip(tmp_path: Path, storage: str) -> None:
     np.testing.assert_array_equal(back.accel_b_mps2, part.accel_b_mps2)
     assert back.meta["topic"] == "/imu"
     assert back.meta["frame_id"] == "imu_link"
+
+
+# --- the numba float formatter behind the trajectory writers (issue 11: 10^7 poses took 95 s) ----------
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from imunav._floattext import format_rows  # noqa: E402
+
+
+def _text(
+    table: np.ndarray, sep: str = " ", flags: np.ndarray | None = None, chunk_rows: int = 1 << 16
+) -> str:
+    return b"".join(format_rows(table, sep, flags, chunk_rows=chunk_rows)).decode()
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.floats(allow_nan=False, allow_infinity=False), min_size=1, max_size=40))
+def test_formatter_reads_back_bit_for_bit(values: list[float]) -> None:
+    """Every finite double (subnormals, huge, -0.0 included) reads back to itself via Python's float()."""
+    table = np.array(values, dtype=np.float64).reshape(-1, 1)
+    back = [float(x) for x in _text(table).splitlines()]
+    assert np.array_equal(np.array(back), table[:, 0])
+    assert [np.signbit(b) for b in back] == np.signbit(table[:, 0]).tolist()
+
+
+def test_formatter_as_short_as_repr_on_typical_values() -> None:
+    rng = np.random.default_rng(4)
+    table = np.column_stack(
+        [
+            1.4e9 + np.arange(5000) / 200.0,
+            rng.normal(0, 5, (5000, 3)),
+            np.round(rng.normal(0, 1, (5000, 2)), 3),
+        ]
+    )
+    text = _text(table)
+    assert text.splitlines()[0].split(" ")[0] == repr(float(table[0, 0]))
+    ours = len(text)
+    python = sum(len(" ".join(map(repr, row))) + 1 for row in table.tolist())
+    assert ours <= 1.01 * python  # within 1 % of the shortest representation (0.0001 % measured)
+
+
+def test_formatter_chunks_and_flags() -> None:
+    rng = np.random.default_rng(5)
+    table = rng.normal(size=(1000, 3))
+    table[500, 1] = 1e300  # a value left to repr: the row is written by Python, the rest continues
+    flags = (rng.random(1000) < 0.5).astype(np.int64)
+    text = _text(table, ",", flags, chunk_rows=7)
+    lines = text.splitlines()
+    assert len(lines) == 1000
+    assert lines[500].split(",")[1] == "1e+300"
+    back = np.array([[float(x) for x in line.split(",")] for line in lines])
+    np.testing.assert_array_equal(back[:, :3], table)
+    np.testing.assert_array_equal(back[:, 3], flags)

@@ -1,20 +1,24 @@
 """Writers: trajectories (TUM, csv), JSON summaries, and EuRoC IMU / TUM truth files for the simulator.
 
-Floats are written with ``repr`` (the shortest text that reads back to the same double), so every
-file reads back bit-for-bit, except EuRoC stamps, which are integer ns by the format.
+Floats are written with the fewest of 15-17 significant digits that read back to the same double
+(:mod:`imunav._floattext`, numba; ``repr``'s length to within 0.1 %), so every file reads back
+bit-for-bit, except EuRoC stamps, which are integer ns by the format. Trajectories are written in
+chunks of 65536 rows: memory stays bounded and 10^7 poses take seconds (bench/writers.py).
 """
 
 from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, Final
 
 import numpy as np
 from numpy.typing import NDArray
 
+from imunav._floattext import format_rows
+from imunav.errors import SettingsError
 from imunav.frames import euler_to_quat_wxyz
 from imunav.readers.euroc import IMU_HEADER
 from imunav.records import GroundTruth, ImuLog, Trajectory
@@ -49,8 +53,8 @@ def write(traj: Trajectory, path: str | Path) -> Path:
 
     Raises
     ------
-    ValueError
-        For another suffix.
+    SettingsError
+        For another suffix (a ``ValueError`` too).
     """
     p = Path(path)
     suffix = p.suffix.lower()
@@ -58,9 +62,16 @@ def write(traj: Trajectory, path: str | Path) -> Path:
         return write_tum(traj, p)
     if suffix == ".csv":
         return write_csv(traj, p)
-    raise ValueError(
-        f"cannot write a trajectory to {p}: use a .tum, .txt (TUM) or .csv suffix, got {suffix!r}"
-    )
+    raise SettingsError(trajectory_suffix_message(p))
+
+
+TRAJECTORY_SUFFIXES: Final = (".tum", ".txt", ".csv")
+
+
+def trajectory_suffix_message(p: Path) -> str:
+    """Why ``p`` cannot take a trajectory (its suffix), in one line."""
+    got = repr(p.suffix) if p.suffix else "no suffix"
+    return f"cannot write a trajectory to {p}: use a .tum, .txt (TUM) or .csv suffix, got {got}"
 
 
 def write_tum(traj: Trajectory, path: str | Path) -> Path:
@@ -68,19 +79,22 @@ def write_tum(traj: Trajectory, path: str | Path) -> Path:
 
     No header line, so ``evo_traj tum`` and ``evo_ape tum`` read it unchanged.
     """
-    quat = euler_to_quat_wxyz(traj.euler_rad)
-    table = np.column_stack([traj.t_s, traj.pos_w_m, quat[:, 1:4], quat[:, 0]])
-    return _write_table(Path(path), table, " ", header=None)
+
+    def rows(sl: slice) -> tuple[NDArray[np.float64], None]:
+        quat = euler_to_quat_wxyz(traj.euler_rad[sl])
+        return np.column_stack([traj.t_s[sl], traj.pos_w_m[sl], quat[:, 1:4], quat[:, 0]]), None
+
+    return _stream(Path(path), len(traj), rows, " ", header=None)
 
 
 def write_csv(traj: Trajectory, path: str | Path) -> Path:
     """CSV ``t_s,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,roll_rad,pitch_rad,yaw_rad,stationary`` (stationary 0/1)."""
-    p = Path(path)
-    table = np.column_stack([traj.t_s, traj.pos_w_m, traj.vel_w_mps, traj.euler_rad])
-    flags = traj.stationary.astype(np.int64).tolist()
-    lines = [",".join(map(repr, row)) + f",{flag}" for row, flag in zip(table.tolist(), flags, strict=True)]
-    p.write_text(CSV_HEADER + "\n" + "\n".join(lines) + ("\n" if lines else ""), encoding="utf-8")
-    return p
+
+    def rows(sl: slice) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+        table = np.column_stack([traj.t_s[sl], traj.pos_w_m[sl], traj.vel_w_mps[sl], traj.euler_rad[sl]])
+        return table, traj.stationary[sl].astype(np.int64)
+
+    return _stream(Path(path), len(traj), rows, ",", header=CSV_HEADER)
 
 
 def write_euroc_imu(log: ImuLog, path: str | Path) -> Path:
@@ -195,8 +209,23 @@ def _seconds_to_ns(t_s: NDArray[np.float64]) -> NDArray[np.int64]:
     return whole.astype(np.int64) * 1_000_000_000 + np.rint((t_s - whole) * 1e9).astype(np.int64)
 
 
-def _write_table(p: Path, table: NDArray[np.float64], sep: str, header: str | None) -> Path:
-    lines = [sep.join(map(repr, row)) for row in table.tolist()]
-    text = ("" if header is None else header + "\n") + "\n".join(lines) + ("\n" if lines else "")
-    p.write_text(text, encoding="utf-8")
+#: Rows built and formatted at a time: ~10 MB of arrays and text, whatever the trajectory's length.
+CHUNK_ROWS: Final = 1 << 16
+
+Rows = Callable[[slice], tuple[NDArray[np.float64], NDArray[np.int64] | None]]
+
+
+def _stream(p: Path, n: int, rows: Rows, sep: str, header: str | None) -> Path:
+    """Write ``n`` rows made by ``rows(slice)`` (a float table and an optional int flag column) to ``p``."""
+    with p.open("wb") as fh:
+        if header is not None:
+            fh.write(header.encode() + b"\n")
+        for a in range(0, n, CHUNK_ROWS):
+            table, flags = rows(slice(a, a + CHUNK_ROWS))
+            for text in format_rows(table, sep, flags, chunk_rows=CHUNK_ROWS):
+                fh.write(text)
     return p
+
+
+def _write_table(p: Path, table: NDArray[np.float64], sep: str, header: str | None) -> Path:
+    return _stream(p, table.shape[0], lambda sl: (table[sl], None), sep, header)

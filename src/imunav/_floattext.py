@@ -1,0 +1,226 @@
+"""Float64 -> shortest-ish round-trip text in numba, for the writers (>= 1e6 rows/s, bounded memory).
+
+Python's ``repr`` is exact and shortest but costs ~0.2-1.3 us per value (10^7 poses: 95 s and all
+lines in memory). Here each value is written with the fewest of 15, 16 or 17 significant digits
+that provably reads back to the same double: the digits are ``D = round(x * 10**k)`` with the
+product computed exactly as a double-double (Dekker's exact product; ``10**k`` exact for k <= 22,
+one more exact-operand step for k <= 44), and a candidate is kept only if its residual
+``|x * 10**k - D|`` is below half an ulp of ``x`` scaled by ``10**k`` with a 1e-6 relative margin;
+17 correctly rounded digits always round-trip. Values this cannot place (|x| >= 1e17, 0 < |x| <
+1e-28, non-finite) are left to Python's ``repr`` by the caller (:func:`format_rows` stops there).
+Tested value by value against ``float(text) == x`` in tests/test_writers.py.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+
+import numpy as np
+from numpy.typing import NDArray
+
+from imunav._numba import kernel
+from imunav.readers.fastcsv import _two_prod
+
+_POW10 = np.array([float(10**k) for k in range(23)], dtype=np.float64)
+_TEN17 = 1e17
+
+
+@kernel(inline="always")
+def _scaled(x: float, k: int, pow10: NDArray[np.float64]) -> tuple[float, float, bool]:
+    """``x * 10**k`` as hi + lo (exact for k <= 22; |error| < 1e-30 relative for k <= 44)."""
+    if k <= 22:
+        hi, lo = _two_prod(x, pow10[k])
+        return hi, lo, True
+    hi, lo = _two_prod(x, pow10[22])
+    h2, l2 = _two_prod(hi, pow10[k - 22])
+    l2 += lo * pow10[k - 22]
+    s = h2 + l2
+    return s, l2 - (s - h2), False
+
+
+@kernel(inline="always")
+def _digits(x: float, pow10: NDArray[np.float64]) -> tuple[np.int64, int]:
+    """(D, k) with x == D / 10**k after parsing, fewest of 15-17 digits; k = -999 if not placeable."""
+    e = math.floor(math.log10(x))
+    m, ex = math.frexp(x)
+    ulp = math.ldexp(1.0, ex - 53)
+    if m == 0.5:
+        ulp *= 0.5  # a power of two: the next double below is half as far (take the narrower side)
+    best_d = np.int64(0)
+    best_k = -999
+    for p in (16, 15, 17):  # most doubles need 16-17 digits: try 16, then shorter or longer
+        if p == 15 and best_k == -999:
+            continue  # 16 digits did not round-trip, 15 will not either
+        if p == 17 and best_k != -999:
+            break
+        k = p - 1 - e
+        if k < 0 or k > 44:
+            return np.int64(0), -999
+        hi, lo, _exact = _scaled(x, k, pow10)
+        dh = float(np.rint(hi))
+        r = (hi - dh) + lo
+        adj = float(np.rint(r))  # |lo| reaches a few units once hi > 2**53
+        d = np.int64(dh) + np.int64(adj)
+        r -= adj
+        if p == 17:
+            return d, k
+        bound = 0.5 * ulp * pow10[k] if k <= 22 else 0.5 * ulp * pow10[22] * pow10[k - 22]
+        if abs(r) < bound * (1.0 - 1e-6):
+            best_d, best_k = d, k
+        elif p == 15:
+            break
+    return best_d, best_k
+
+
+@kernel(inline="always")
+def _ndigits(v: np.int64) -> int:
+    """Number of decimal digits of ``v >= 0`` (1 for 0)."""
+    n = 1
+    t = np.int64(10)
+    while n < 19 and v >= t:
+        t *= 10
+        n += 1
+    return n
+
+
+@kernel(inline="always")
+def _put_int(out: NDArray[np.uint8], pos: int, v: np.int64) -> int:
+    """Decimal digits of ``v >= 0`` at ``out[pos]``; returns the next position."""
+    n = _ndigits(v)
+    for i in range(n - 1, -1, -1):
+        out[pos + i] = 48 + v % 10
+        v //= 10
+    return pos + n
+
+
+@kernel(inline="always")
+def _put_float(out: NDArray[np.uint8], pos: int, x: float, pow10: NDArray[np.float64]) -> int:  # noqa: PLR0911
+    """Write ``x``; returns the next position, or -1 when Python must format it."""
+    if x == 0.0:
+        if math.copysign(1.0, x) < 0:
+            out[pos] = 45
+            pos += 1
+        out[pos] = 48
+        out[pos + 1] = 46
+        out[pos + 2] = 48
+        return pos + 3
+    if not math.isfinite(x):
+        return -1
+    a = abs(x)
+    if a >= _TEN17 or a < 1e-28:
+        return -1
+    d, k = _digits(a, pow10)
+    if k == -999:
+        return -1
+    while d % 10 == 0 and k > 0:
+        d //= 10
+        k -= 1
+    if x < 0:
+        out[pos] = 45
+        pos += 1
+    n = _ndigits(d)
+    if k <= 0:  # an integer: digits, zeros, ".0" (as repr)
+        pos = _put_int(out, pos, d)
+        for _ in range(-k):
+            out[pos] = 48
+            pos += 1
+        out[pos] = 46
+        out[pos + 1] = 48
+        return pos + 2
+    if k - n > 4:  # tiny: d.ddde-XX
+        start = pos
+        pos = _put_int(out, pos + 1, d)
+        out[start] = out[start + 1]
+        out[start + 1] = 46
+        if n == 1:
+            out[pos] = 48
+            pos += 1
+        exp10 = n - 1 - k
+        out[pos] = 101
+        out[pos + 1] = 45
+        pos += 2
+        e = -exp10
+        if e < 10:
+            out[pos] = 48
+            pos += 1
+        return _put_int(out, pos, np.int64(e))
+    if n > k:  # iii.fff
+        whole = d // np.int64(10**k)
+        pos = _put_int(out, pos, whole)
+        out[pos] = 46
+        pos += 1
+        frac_start = pos
+        rest = d - whole * np.int64(10**k)
+        for i in range(k - 1, -1, -1):
+            out[frac_start + i] = 48 + rest % 10
+            rest //= 10
+        return frac_start + k
+    out[pos] = 48  # 0.000ddd
+    out[pos + 1] = 46
+    pos += 2
+    for _ in range(k - n):
+        out[pos] = 48
+        pos += 1
+    return _put_int(out, pos, d)
+
+
+@kernel
+def _format_rows(
+    table: NDArray[np.float64],
+    flags: NDArray[np.int64],
+    with_flag: bool,
+    sep: int,
+    start: int,
+    out: NDArray[np.uint8],
+    pow10: NDArray[np.float64],
+) -> tuple[int, int]:
+    """Rows ``start..`` of ``table`` (+ an int flag column) as text lines into ``out``.
+
+    Returns ``(next_row, bytes_written)``; stops before a row with a value it cannot place, or
+    when ``out`` may not hold another row (``32 * (cols + 1)`` bytes are kept free).
+    """
+    n, m = table.shape
+    pos = 0
+    need = 32 * (m + 1)
+    row = start
+    while row < n and pos + need <= out.size:
+        p = pos
+        for c in range(m):
+            if c:
+                out[p] = sep
+                p += 1
+            p = _put_float(out, p, table[row, c], pow10)
+            if p < 0:
+                return row, pos
+        if with_flag:
+            out[p] = sep
+            p = _put_int(out, p + 1, flags[row])
+        out[p] = 10
+        pos = p + 1
+        row += 1
+    return row, pos
+
+
+def format_rows(
+    table: NDArray[np.float64], sep: str, flags: NDArray[np.int64] | None = None, *, chunk_rows: int = 1 << 16
+) -> Iterator[bytes]:
+    """Yield the text of ``table`` (one line per row, ``sep`` between values, optional int flag last).
+
+    Bytes chunks of at most ``chunk_rows`` rows: memory stays bounded whatever the table's length.
+    """
+    table = np.ascontiguousarray(table, dtype=np.float64)
+    with_flag = flags is not None
+    fl = np.ascontiguousarray(flags if flags is not None else np.zeros(1), dtype=np.int64)
+    n, m = table.shape
+    buf = np.empty(min(max(n, 1), chunk_rows) * 32 * (m + 1) + 64, dtype=np.uint8)
+    row = 0
+    while row < n:
+        nxt, size = _format_rows(table, fl, with_flag, ord(sep), row, buf, _POW10)
+        if size:
+            yield buf[:size].tobytes()
+        if nxt == row:  # a value only Python can write: this one row the slow way
+            vals = sep.join(map(repr, table[row].tolist()))
+            yield (vals + (f"{sep}{int(fl[row])}" if with_flag else "") + "\n").encode()
+            nxt = row + 1
+        row = nxt
