@@ -67,7 +67,7 @@ class StaticSettings:
 #: rest, which would make the filters' R = cov(.) zero and their innovations undefined.
 VARIANCE_FLOOR = 1e-12
 
-HOW_TO_GIVE = "give one with --static START:END (seconds), or static=(start_s, stop_s)"
+HOW_TO_GIVE = "give a static period (CLI --static START:END in seconds)"
 
 
 def _stats(log: ImuLog, lo: int, hi: int) -> Calibration:
@@ -109,6 +109,43 @@ def _check_quiet(log: ImuLog, lo: int, hi: int, settings: StaticSettings, what: 
         )
 
 
+def check_not_turning(log: ImuLog, lo: int, hi: int, what: str) -> None:
+    """Raise CalibrationError when the "static" period ``[lo, hi)`` is a slow turn, not a rest.
+
+    At rest the gyro mean is the bias and gravity stays put in the body frame. If the gyro mean is
+    instead a real turn of rate w, gravity seen by the accelerometer turns by ``|w x g| / g * T``
+    over the period. So: when that predicted angle is well above what the accelerometer noise can
+    show (10 sigma of the direction of a mean over a fifth of the period, and 0.02 rad) and the
+    observed turn of gravity between the first and the last fifth is more than half of it, the
+    sensor was moving. A turn about gravity itself (pure yaw) does not move gravity and cannot be
+    told from a bias by an IMU alone.
+    """
+    n = hi - lo
+    m = max(2, n // 5)
+    if n < 10:
+        return
+    t = log.t_s[lo:hi]
+    accel = log.accel_b_mps2[lo:hi]
+    gyro_mean = log.gyro_b_radps[lo:hi].mean(axis=0)
+    g_first, g_last = accel[:m].mean(axis=0), accel[-m:].mean(axis=0)
+    g_norm = float(np.linalg.norm(g_first))
+    if g_norm == 0.0:
+        return
+    span = float(np.mean(t[-m:]) - np.mean(t[:m]))
+    predicted = float(np.linalg.norm(np.cross(gyro_mean, g_first / g_norm))) * span
+    cos = float(np.dot(g_first, g_last) / (g_norm * np.linalg.norm(g_last)))
+    observed = float(np.arccos(np.clip(cos, -1.0, 1.0)))
+    noise = float(np.sqrt(np.mean(accel.var(axis=0, ddof=1)))) / (g_norm * np.sqrt(m))
+    if predicted > max(0.02, 10.0 * noise) and observed > 0.5 * predicted:
+        raise CalibrationError(
+            f"{what}: the sensor is turning, not at rest: the gyro reads "
+            f"{np.degrees(np.linalg.norm(gyro_mean)):.3g} deg/s and gravity turned by "
+            f"{np.degrees(observed):.3g} deg in the body frame over {span:.3g} s "
+            f"({np.degrees(predicted):.3g} deg expected from that rate); a bias would not turn it. "
+            "Record a rest first or " + HOW_TO_GIVE
+        )
+
+
 def find_static_period(log: ImuLog, settings: StaticSettings = StaticSettings()) -> tuple[int, int]:
     """Index range [lo, hi) of the static period at the start of ``log``.
 
@@ -117,10 +154,16 @@ def find_static_period(log: ImuLog, settings: StaticSettings = StaticSettings())
     """
     t = log.t_s
     n_min = int(np.searchsorted(t, t[0] + settings.min_duration_s))
-    if n_min < 10 or n_min >= t.size:
+    if n_min >= t.size or log.duration_s <= settings.min_duration_s:
         raise CalibrationError(
-            f"log too short to calibrate: {log.duration_s:.2f} s ({t.size} samples); need more than "
-            f"{settings.min_duration_s} s at rest at the start"
+            f"log too short to calibrate: {log.duration_s:.3g} s ({t.size} samples); need more than "
+            f"{settings.min_duration_s:g} s at rest at the start"
+        )
+    if n_min < 10:
+        raise CalibrationError(
+            f"only {n_min} samples in the first {settings.min_duration_s:g} s (median rate "
+            f"{log.rate_hz:.3g} Hz, log {log.duration_s:.3g} s long); the static period needs 10 or more: "
+            "a rate this low is a time-unit mistake (check the time unit) or a log too sparse for IMU navigation"
         )
     _check_quiet(log, 0, n_min, settings, f"no static period in the first {settings.min_duration_s} s")
     ref = _stats(log, 0, n_min)
@@ -130,10 +173,11 @@ def find_static_period(log: ImuLog, settings: StaticSettings = StaticSettings())
         head.t_s, head.gyro_b_radps, head.accel_b_mps2, ref, settings.detector, centered=False
     )
     moving = np.flatnonzero(~still[n_min:])
-    if moving.size == 0:
-        return 0, n_max
-    w = window_samples(t, settings.detector.window_s)
-    hi = max(n_min, n_min + int(moving[0]) - w)
+    hi = n_max
+    if moving.size:
+        w = window_samples(t, settings.detector.window_s)
+        hi = max(n_min, n_min + int(moving[0]) - w)
+    check_not_turning(log, 0, hi, f"no static period at the start (0..{t[hi - 1] - t[0]:.3g} s)")
     return 0, hi
 
 
@@ -167,7 +211,9 @@ def calibrate(
             f"static period {start_s}:{stop_s} s holds {hi - lo} samples of a log spanning "
             f"{log.t_s[0]:.3f}..{log.t_s[-1]:.3f} s; need at least 10"
         )
-    _check_quiet(log, lo, hi, settings, f"the given static period {start_s}:{stop_s} s")
+    what = f"the given static period {start_s}:{stop_s} s"
+    _check_quiet(log, lo, hi, settings, what)
+    check_not_turning(log, lo, hi, what)
     return _stats(log, lo, hi)
 
 
