@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from helpers import G, static_log
 from imunav.calibrate import calibrate
 from imunav.errors import CalibrationError
 from imunav.records import ImuLog
-from tests.helpers import G, static_log
 
 
 def _turning_start(rate_radps: float = 0.1, turn_s: float = 6.0, seed: int = 0) -> ImuLog:

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from tests.helpers import static_log
 
+from helpers import static_log
 from imunav.errors import SettingsError
 from imunav.gaps import find_gaps, segment_bounds, split_at_gaps
 

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from tests.helpers import static_log
 
+from helpers import static_log
 from imunav.errors import DataQualityError, ImuNavWarning
 from imunav.quality import check_quality
 from imunav.readers import read

@@ -163,7 +163,8 @@ def find_static_period(log: ImuLog, settings: StaticSettings = StaticSettings())
         raise CalibrationError(
             f"only {n_min} samples in the first {settings.min_duration_s:g} s (median rate "
             f"{log.rate_hz:.3g} Hz, log {log.duration_s:.3g} s long); the static period needs 10 or more: "
-            "a rate this low is a time-unit mistake (check the time unit) or a log too sparse for IMU navigation"
+            "a rate this low is a time-unit mistake (check the time unit) "
+            "or a log too sparse for IMU navigation"
         )
     _check_quiet(log, 0, n_min, settings, f"no static period in the first {settings.min_duration_s} s")
     ref = _stats(log, 0, n_min)
