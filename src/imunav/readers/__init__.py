@@ -92,6 +92,8 @@ def read(
     accel_units: str | None = None,
     topic: str | None = None,
     multi_id: int | None = None,
+    rate_hz: float | None = None,
+    on_duplicate: str = "error",
 ) -> ImuLog:
     """Read an IMU log, picking the reader from the content (then the suffix) of ``path``.
 
@@ -110,6 +112,11 @@ def read(
         ROS bags: the ``sensor_msgs/Imu`` topic (needed when there are several).
     multi_id : int, optional
         ULog: the ``sensor_combined`` instance (needed when there are several).
+    rate_hz : float, optional
+        CSV without a time column: the sample rate, Hz (CLI ``--rate``); times are ``k / rate_hz``.
+    on_duplicate : {"error", "first", "mean"}
+        Samples repeating a time stamp with different readings: raise (default), keep the first,
+        or average them (CLI ``--on-duplicate``); exact repeated rows are always dropped.
 
     Returns
     -------
@@ -134,18 +141,30 @@ def read(
         raise SettingsError(
             f"{target}: multi_id={multi_id!r} applies to ULog files only, this is a {kind} file"
         )
+    if kind != "csv" and rate_hz is not None:
+        raise SettingsError(
+            f"{target}: a sample rate (--rate) is for csv files without a time column; "
+            f"a {kind} file has its own stamps"
+        )
     if kind == "csv":
         from imunav.readers.csvlog import read_csv
 
-        return read_csv(target, time_units=time_units, gyro_units=gyro_units, accel_units=accel_units)
+        return read_csv(
+            target,
+            time_units=time_units,
+            gyro_units=gyro_units,
+            accel_units=accel_units,
+            rate_hz=rate_hz,
+            on_duplicate=on_duplicate,
+        )
     _check_fixed_units(target, kind, given)
     if kind == "rosbag":
         from imunav.readers.rosbag import read_rosbag
 
-        return read_rosbag(target, topic=topic)
+        return read_rosbag(target, topic=topic, on_duplicate=on_duplicate)
     from imunav.readers.ulog import read_ulog
 
-    return read_ulog(target, multi_id=multi_id)
+    return read_ulog(target, multi_id=multi_id, on_duplicate=on_duplicate)
 
 
 def _check_fixed_units(target: Path, kind: str, given: dict[Kind, str | None]) -> None:

@@ -9,7 +9,7 @@ from typing import Any, Final
 import numpy as np
 from numpy.typing import NDArray
 
-from imunav.errors import ImuNavWarning, ReaderError, RecordError
+from imunav.errors import ImuNavWarning, ReaderError, RecordError, SettingsError
 from imunav.gaps import MAX_GAP_PERIODS
 from imunav.gaps import find_gaps as gap_steps
 from imunav.quality import QualitySettings, check_quality
@@ -46,15 +46,35 @@ def check_finite(source: object, table: FloatArray, names: Sequence[str], name_r
         )
 
 
-def drop_duplicates(
-    source: object, t: FloatArray, gyro: FloatArray, accel: FloatArray, *, name_row: RowName, notes: list[str]
-) -> NDArray[np.bool_] | None:
-    """Check time order; return a keep-mask when exact repeated rows were dropped (None if nothing dropped).
+#: What to do with samples that repeat a time stamp with different readings (CLI ``--on-duplicate``).
+ON_DUPLICATE: Final = ("error", "first", "mean")
 
-    A sample whose time is earlier than the one before raises. A sample with the same time as the
-    one before is dropped when the whole row repeats (a logger re-sending its last sample, as the
-    xio NGIMU logs do); with different readings it raises, since which of the two is right is unknown.
+
+def drop_duplicates(
+    source: object,
+    t: FloatArray,
+    gyro: FloatArray,
+    accel: FloatArray,
+    *,
+    name_row: RowName,
+    notes: list[str],
+    on_duplicate: str = "error",
+) -> tuple[NDArray[np.bool_], FloatArray, FloatArray] | None:
+    """Check time order; resolve repeated stamps. None if every step is positive.
+
+    A sample whose time is earlier than the one before raises. Samples with the same time as the
+    one before are dropped when the whole row repeats (a logger re-sending its last sample, as the
+    xio NGIMU logs do). With different readings, ``on_duplicate`` decides: ``"error"`` raises
+    (which of the two is right is unknown), ``"first"`` keeps the first of each run of equal
+    stamps, ``"mean"`` keeps one sample with the mean of the run's readings; both warn.
+
+    Returns
+    -------
+    (keep, gyro, accel) or None
+        The keep-mask over the samples and the readings (averaged where ``"mean"`` merged a run).
     """
+    if on_duplicate not in ON_DUPLICATE:
+        raise SettingsError(f"on_duplicate must be one of {', '.join(ON_DUPLICATE)}, got {on_duplicate!r}")
     steps = np.diff(t)
     if steps.size and np.all(steps > 0):
         return None
@@ -68,17 +88,41 @@ def drop_duplicates(
     same = np.flatnonzero(steps == 0) + 1
     changed = np.any(gyro[same] != gyro[same - 1], axis=1) | np.any(accel[same] != accel[same - 1], axis=1)
     differ = same[changed]
-    if differ.size:
-        k = int(differ[0])
-        raise ReaderError(
-            f"{source}: {name_row(k)} repeats the time stamp {float(t[k])!r} of {name_row(k - 1)} "
-            "with different readings; remove one of the two"
-        )
     keep = np.ones(t.size, dtype=bool)
     keep[same] = False
-    shown = ", ".join(name_row(int(k)) for k in same[:5]) + (", ..." if same.size > 5 else "")
-    warn(f"{source}: dropped {same.size} exact repeated row(s) with a duplicate time stamp ({shown})", notes)
-    return keep
+    exact = same[~changed]
+    if exact.size:
+        shown = ", ".join(name_row(int(k)) for k in exact[:5]) + (", ..." if exact.size > 5 else "")
+        warn(
+            f"{source}: dropped {exact.size} exact repeated row(s) with a duplicate time stamp ({shown})",
+            notes,
+        )
+    if not differ.size:
+        return keep, gyro, accel
+    k = int(differ[0])
+    where = (
+        f"{name_row(k)} repeats the time stamp {float(t[k])!r} of {name_row(k - 1)} with different readings"
+    )
+    if on_duplicate == "error":
+        raise ReaderError(
+            f"{source}: {where} ({differ.size} such row(s)); which one is right is unknown: give "
+            "--on-duplicate first (keep the first) or --on-duplicate mean (average them), or fix the file"
+        )
+    if on_duplicate == "mean":
+        group = np.cumsum(keep) - 1  # sample -> index of the kept sample of its stamp
+        counts = np.bincount(group).astype(np.float64)[:, None]
+        gyro = gyro.copy()
+        accel = accel.copy()
+        for arr in (gyro, accel):
+            sums = np.zeros((int(group[-1]) + 1, 3))
+            np.add.at(sums, group, arr)
+            arr[keep] = sums / counts
+    what = "kept the first reading" if on_duplicate == "first" else "kept the mean of the readings"
+    warn(
+        f"{source}: {differ.size} repeated time stamp(s) with different readings, {what} (first: {where})",
+        notes,
+    )
+    return keep, gyro, accel
 
 
 def find_gaps(source: object, t: FloatArray, notes: list[str]) -> list[tuple[float, float]]:
@@ -107,6 +151,7 @@ def build_imu_log(
     notes: list[str] | None = None,
     check_units: bool = True,
     quality: QualitySettings | None = DEFAULT_QUALITY,
+    on_duplicate: str = "error",
 ) -> ImuLog:
     """Run the shared checks and build the :class:`ImuLog`.
 
@@ -131,6 +176,8 @@ def build_imu_log(
     quality : QualitySettings or None
         Limits of :func:`imunav.quality.check_quality` (spikes repaired; out of range, clipped,
         frozen refused); None skips the checks.
+    on_duplicate : {"error", "first", "mean"}
+        Repeated time stamps with different readings: raise, keep the first, or average them.
     """
     notes = [] if notes is None else notes
     if t_s.size == 0:
@@ -139,8 +186,12 @@ def build_imu_log(
         raise ReaderError(f"{source}: only one data row; an IMU log needs at least 2 samples")
     if not (np.isfinite(t_s).all() and np.isfinite(gyro_b_radps).all() and np.isfinite(accel_b_mps2).all()):
         check_finite(source, np.column_stack([t_s, gyro_b_radps, accel_b_mps2]), names, name_row)
-    keep = drop_duplicates(source, t_s, gyro_b_radps, accel_b_mps2, name_row=name_row, notes=notes)
-    if keep is not None:
+    resolved = drop_duplicates(
+        source, t_s, gyro_b_radps, accel_b_mps2, name_row=name_row, notes=notes, on_duplicate=on_duplicate
+    )
+    keep = None
+    if resolved is not None:
+        keep, gyro_b_radps, accel_b_mps2 = resolved
         t_s, gyro_b_radps, accel_b_mps2 = t_s[keep], gyro_b_radps[keep], accel_b_mps2[keep]
     if quality is not None:
         if keep is not None:

@@ -10,6 +10,7 @@ raises too. The body frame is taken as is (the file's sensor axes are imunav's b
 from __future__ import annotations
 
 import gzip
+import math
 import mmap
 import os
 import re
@@ -20,9 +21,9 @@ from typing import Any, Final
 
 import numpy as np
 
-from imunav.errors import ReaderError, UnitsError
+from imunav.errors import ReaderError, SettingsError, UnitsError
 from imunav.readers.common import build_imu_log, row_namer, warn
-from imunav.readers.fastcsv import Data, Table, parse_table
+from imunav.readers.fastcsv import Data, Table, number, parse_table
 from imunav.readers.units import (
     FACTORS,
     FLAGS,
@@ -32,7 +33,7 @@ from imunav.readers.units import (
     missing_units_message,
     user_unit,
 )
-from imunav.records import ImuLog
+from imunav.records import FloatArray, ImuLog
 
 _TIME_NAMES: Final = {"t", "time", "times", "timestamp", "timestamps", "stamp", "ts", "sampletime"}
 _GYRO_RE: Final = re.compile(
@@ -143,14 +144,17 @@ def _names_time(raw: bytes) -> bool:
 
 def _is_number(text: str) -> bool:
     try:
-        float(text)
+        number(text)
     except ValueError:
         return False
     return True
 
 
-def map_columns(names: list[str], source: object) -> ColumnMap:
-    """Find the t, gyro and accel columns by name; raise ReaderError naming the columns found."""
+def map_columns(names: list[str], source: object, *, need_time: bool = True) -> ColumnMap:
+    """Find the t, gyro and accel columns by name; raise ReaderError naming the columns found.
+
+    With ``need_time=False`` (a sample rate was given) the file must have no time column.
+    """
     index: dict[str, int] = {}
     written_per: dict[Kind, dict[str, str]] = {"time": {}, "gyro": {}, "accel": {}}
     for i, name in enumerate(names):
@@ -167,12 +171,22 @@ def map_columns(names: list[str], source: object) -> ColumnMap:
         index[key] = i
         if unit is not None:
             written_per[kind][name] = unit
-    wanted = ("t", "gx", "gy", "gz", "ax", "ay", "az")
+    wanted = ("t", "gx", "gy", "gz", "ax", "ay", "az") if need_time else ("gx", "gy", "gz", "ax", "ay", "az")
+    if not need_time and "t" in index:
+        raise ReaderError(
+            f"{source}: has a time column {names[index['t']]!r}; a sample rate (--rate) is only for "
+            "files without one"
+        )
     if missing := [k for k in wanted if k not in index]:
         found = ", ".join(repr(n) for n in names)
+        only_time = missing == ["t"]
         raise ReaderError(
             f"{source}: no column for {', '.join(missing)}; columns found: {found}; "
-            f"expected names like {EXAMPLE_NAMES}"
+            + (
+                "if the samples are evenly spaced, give their rate (--rate HZ)"
+                if only_time
+                else f"expected names like {EXAMPLE_NAMES}"
+            )
         )
     written: dict[Kind, str | None] = {}
     for kind, per in written_per.items():
@@ -200,7 +214,8 @@ def resolve_units(
     missing: dict[Kind, str] = {}
     defaults = KNOWN_LAYOUTS[layout][1] if layout else {}
     what = {"time": "time", "gyro": "gyro", "accel": "accel"}
-    for kind in ("time", "gyro", "accel"):
+    kinds: tuple[Kind, ...] = ("time", "gyro", "accel") if "t" in cmap.index else ("gyro", "accel")
+    for kind in kinds:
         written = cmap.written[kind]
         user = user_unit(kind, given[kind])
         if written and user and written != user:
@@ -283,6 +298,8 @@ def read_csv(
     gyro_units: str | None = None,
     accel_units: str | None = None,
     fast: bool = True,
+    rate_hz: float | None = None,
+    on_duplicate: str = "error",
 ) -> ImuLog:
     """Read a delimited-text IMU log with a header line.
 
@@ -298,6 +315,10 @@ def read_csv(
         Unit of the accelerometer columns where the header does not say it (g = 9.80665 m/s^2).
     fast : bool
         Use the numba scanner (the reference parser gives the same result, slower).
+    rate_hz : float, optional
+        For a file without a time column: its sample rate; times are ``k / rate_hz`` s.
+    on_duplicate : {"error", "first", "mean"}
+        Repeated time stamps with different readings (see :func:`imunav.readers.read`).
 
     Returns
     -------
@@ -315,32 +336,49 @@ def read_csv(
         Units not written and not given, or given and contradicting the header.
     """
     source = Path(path)
+    if rate_hz is not None and not (math.isfinite(rate_hz) and rate_hz > 0):
+        raise SettingsError(f"the sample rate must be a positive number of Hz, got {rate_hz!r}")
+    if rate_hz is not None and time_units is not None:
+        raise SettingsError("give a time unit (--time-units) or a sample rate (--rate), not both")
     data = _load(source)
     if data[:2] == GZIP_MAGIC:
         data = _gunzip(bytes(data), source)
+    early: list[str] = []
+    data = _cr_line_ends(data, source, early)
     header = read_header(data, source)
-    cmap = map_columns(header.names, source)
+    cmap = map_columns(header.names, source, need_time=rate_hz is None)
     layout = detect_layout(header.names)
     units, origin = resolve_units(
         source, cmap, layout, {"time": time_units, "gyro": gyro_units, "accel": accel_units}
     )
-    order = ("t", "gx", "gy", "gz", "ax", "ay", "az")
+    order = (
+        ("t", "gx", "gy", "gz", "ax", "ay", "az") if rate_hz is None else ("gx", "gy", "gz", "ax", "ay", "az")
+    )
     cols = [cmap.index[k] for k in order]
     table = header_table(data, header, cols, source, fast=fast)
     vals = table.values
-    t_s = vals[:, 0] / TIME_DIVISORS[units["time"]]
+    if rate_hz is None:
+        raw_t = _unwrap_clock(vals[:, 0], source, units["time"], row_namer(table.lines), early)
+        t_s = raw_t / TIME_DIVISORS[units["time"]]
+    else:
+        vals = np.column_stack([np.zeros(len(vals)), vals])
+        t_s = np.arange(len(vals)) / float(rate_hz)
+        units["time"], origin["time"] = "s", f"--rate {rate_hz:g} Hz"
+        warn(f"{source}: no time column; times are sample number / {rate_hz:g} Hz (given rate)", early)
     gyro = vals[:, 1:4] * FACTORS["gyro"][units["gyro"]]
     accel = vals[:, 4:7] * FACTORS["accel"][units["accel"]]
+    names = (
+        [header.names[c] for c in cols] if rate_hz is None else ["(rate)", *(header.names[c] for c in cols)]
+    )
     fmt = "euroc" if is_euroc_header(header.names) else (layout or "csv")
     meta: dict[str, Any] = {
         "source": str(source),
         "format": fmt,
-        "columns": [header.names[c] for c in cols],
+        "columns": names,
         "units": dict(units),
         "units_source": dict(origin),
         "frame": "sensor axes as in the file (taken as imunav body axes)",
     }
-    names = [header.names[c] for c in cols]
     return build_imu_log(
         source,
         np.ascontiguousarray(t_s),
@@ -349,8 +387,9 @@ def read_csv(
         meta,
         names=names,
         name_row=row_namer(table.lines),
-        notes=_emit(table.warnings),
+        notes=[*early, *_emit(table.warnings)],
         check_units=True,
+        on_duplicate=on_duplicate,
     )
 
 
@@ -360,3 +399,41 @@ def _emit(parser_notes: list[str]) -> list[str]:
     for note in parser_notes:
         warn(note, notes)
     return notes
+
+
+#: Counters that wrap: a 32-bit tick count (us: every 71.6 min, ms: every 49.7 days).
+CLOCK_WRAP: Final = 2.0**32
+
+
+def _unwrap_clock(raw: FloatArray, source: Path, unit: str, name_row: Any, notes: list[str]) -> FloatArray:
+    """Undo 32-bit clock wraps in the raw time column: a step back by ~2**32 ticks, then on as before.
+
+    A step is a wrap when adding 2**32 ticks makes it a normal step (within 10 median steps);
+    any other step back is left for the time-order check to report.
+    """
+    steps = np.diff(raw)
+    back = np.flatnonzero(steps < 0)
+    if not back.size:
+        return raw
+    forward = steps[steps > 0]
+    med = float(np.median(forward)) if forward.size else 0.0
+    wraps = back[np.abs(steps[back] + CLOCK_WRAP - med) <= 10.0 * med]
+    if not wraps.size:
+        return raw
+    jump = np.zeros(raw.size)
+    jump[wraps + 1] = CLOCK_WRAP
+    warn(
+        f"{source}: unwrapped {wraps.size} 32-bit clock wrap(s) of the time column (2^32 {unit} back, first "
+        f"at {name_row(int(wraps[0]) + 1)}); the times continue across",
+        notes,
+    )
+    return np.asarray(raw + np.cumsum(jump), dtype=np.float64)
+
+
+def _cr_line_ends(data: Data, source: Path, notes: list[str]) -> Data:
+    """A file whose lines end in CR alone (classic Mac, some spreadsheet exports) with LF line ends."""
+    head = bytes(data[:65536])
+    if b"\n" in head or b"\r" not in head:
+        return data
+    warn(f"{source}: lines end in CR only (an old Mac / spreadsheet export); read them as line breaks", notes)
+    return bytes(data).replace(b"\r", b"\n")

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import mmap
 import os
+import re
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
@@ -386,6 +387,22 @@ def parse_slow(
         raise ReaderError(f"{source}: not a text file (byte {err.start} is not UTF-8)") from err
     lines = text.split("\n")
     last = max((i for i, s in enumerate(lines) if s.strip() and not s.lstrip().startswith("#")), default=-1)
+
+    def split(line: str) -> list[str]:
+        return line.split() if delim == " " else [f.strip().strip("\"'") for f in line.split(delim)]
+
+    def junk_tail(i: int, line_no: int, line: str) -> bool:
+        """True (and noted) when line i and every later line are non-data: a spreadsheet's trailer."""
+        rest = [r.strip() for r in lines[i : last + 1]]
+        rest = [r for r in rest if r and not r.startswith("#")]
+        if len(rest) > MAX_TRAILING_JUNK or any(_is_data_row(split(r), ncols, wanted) for r in rest):
+            return False
+        notes.append(
+            f"{source}: dropped {len(rest)} trailing non-data line(s) from line {line_no} "
+            f"({_clip(line, 40)!r}: a spreadsheet's footer or a truncated write)"
+        )
+        return True
+
     rows: list[list[float]] = []
     line_nos: list[int] = []
     notes: list[str] = []
@@ -394,10 +411,12 @@ def parse_slow(
         if not line or line.startswith("#"):
             continue
         line_no = first_line + i
-        fields = line.split() if delim == " " else [f.strip().strip("\"'") for f in line.split(delim)]
+        fields = split(line)
         if len(fields) != ncols:
             if i == last and len(fields) < ncols:
                 notes.append(_truncated(source, line_no, f"{len(fields)} of {ncols} fields"))
+                break
+            if junk_tail(i, line_no, line):
                 break
             raise ReaderError(
                 f"{source}: line {line_no} has {len(fields)} fields, the header has {ncols}: {_clip(line)}"
@@ -405,10 +424,12 @@ def parse_slow(
         vals: list[float] = []
         for c in wanted:
             try:
-                vals.append(float(fields[c]))
+                vals.append(number(fields[c]))
             except ValueError as err:
                 if i == last and c == ncols - 1 and fields[c]:
                     notes.append(_truncated(source, line_no, f"last field {fields[c]!r} is cut"))
+                    break
+                if junk_tail(i, line_no, line):
                     break
                 raise ReaderError(
                     f"{source}: line {line_no}, column {names[c]!r}: {fields[c]!r} is not a number"
@@ -420,6 +441,31 @@ def parse_slow(
         break
     values = np.array(rows, dtype=np.float64).reshape(len(rows), len(wanted))
     return Table(values, np.array(line_nos, dtype=np.int64), notes)
+
+
+#: At most this many non-data lines at the end of a file are dropped as a footer (more: an error).
+MAX_TRAILING_JUNK = 10
+#: A decimal number as written by loggers: ASCII digits, optional sign, point and exponent; or
+#: nan/inf (reported later as not finite). Python's float() also takes "1_0.5" and non-ASCII digits.
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|[+-]?(?:nan|inf|infinity)", re.I)
+
+
+def number(text: str) -> float:
+    """``float(text)`` for a plain decimal number only; ValueError for ``"1_0.5"``, ``"١٢"``, ``""``."""
+    if not _NUMBER.fullmatch(text):
+        raise ValueError(text)
+    return float(text)
+
+
+def _is_data_row(fields: list[str], ncols: int, wanted: list[int]) -> bool:
+    if len(fields) != ncols:
+        return False
+    try:
+        for c in wanted:
+            number(fields[c])
+    except ValueError:
+        return False
+    return True
 
 
 def _truncated(source: object, line_no: int, what: str) -> str:

@@ -121,7 +121,12 @@ def decode_slow(deserialize: Any, raws: list[bytes]) -> Decoded:
 
 
 def read_rosbag(
-    path: str | Path, *, topic: str | None = None, fast: bool = True, direct: bool = True
+    path: str | Path,
+    *,
+    topic: str | None = None,
+    fast: bool = True,
+    direct: bool = True,
+    on_duplicate: str = "error",
 ) -> ImuLog:
     """Read the ``sensor_msgs/Imu`` messages of one topic of a ROS 1 or ROS 2 bag.
 
@@ -136,6 +141,8 @@ def read_rosbag(
     direct : bool
         With ``fast``, read a plain ROS 2 sqlite3 bag straight from its file
         (:mod:`imunav.readers.sqlitebag`; False: through rosbags' message iterator).
+    on_duplicate : {"error", "first", "mean"}
+        Repeated time stamps with different readings (see :func:`imunav.readers.read`).
 
     Returns
     -------
@@ -155,11 +162,13 @@ def read_rosbag(
 
     source = Path(path)
     if pending := pending_wal(source):
-        return _read_with_wal(source, pending, topic=topic, fast=fast, direct=direct)
+        return _read_with_wal(
+            source, pending, topic=topic, fast=fast, direct=direct, on_duplicate=on_duplicate
+        )
     found = read_direct(source, topic, imu_type=IMU_TYPE, choose=_choose_topic) if fast and direct else None
     if found is not None:
         got = Decoded.of(found.stamp_ns, found.gyro, found.accel, found.frame_ids)
-        return _build(source, found.topic, got, found.record_ns, True, "sqlite-direct")
+        return _build(source, found.topic, got, found.record_ns, True, "sqlite-direct", on_duplicate)
     try:
         with AnyReader([source], default_typestore=get_typestore(Stores.LATEST)) as reader:
             topics = {name: info.msgtype for name, info in reader.topics.items()}
@@ -183,11 +192,11 @@ def read_rosbag(
         raise ReaderError(
             f"{source}: cannot read the bag, it may be truncated or corrupt ({_short(err)})"
         ) from err
-    return _build(source, topic, decoded, np.asarray(rec, dtype=np.int64), ros2, decoder)
+    return _build(source, topic, decoded, np.asarray(rec, dtype=np.int64), ros2, decoder, on_duplicate)
 
 
 def _read_with_wal(
-    source: Path, pending: list[Path], *, topic: str | None, fast: bool, direct: bool
+    source: Path, pending: list[Path], *, topic: str | None, fast: bool, direct: bool, on_duplicate: str
 ) -> ImuLog:
     """Read a bag whose last messages are still in a ``-wal`` file, from a temporary copy with it applied."""
     import sqlite3
@@ -204,7 +213,7 @@ def _read_with_wal(
                 "free space in the temp folder or checkpoint a copy with sqlite3"
             ) from err
         try:
-            log = read_rosbag(copy, topic=topic, fast=fast, direct=direct)
+            log = read_rosbag(copy, topic=topic, fast=fast, direct=direct, on_duplicate=on_duplicate)
         except ReaderError as err:
             raise ReaderError(str(err).replace(str(copy), str(source))) from err
         inner = [w.replace(str(copy), str(source)) for w in log.meta.get("warnings", [])]
@@ -217,7 +226,13 @@ def _read_with_wal(
 
 
 def _build(
-    source: Path, topic: str, decoded: Decoded, record_ns: NDArray[np.int64], ros2: bool, decoder: str
+    source: Path,
+    topic: str,
+    decoded: Decoded,
+    record_ns: NDArray[np.int64],
+    ros2: bool,
+    decoder: str,
+    on_duplicate: str = "error",
 ) -> ImuLog:
     """Header stamps (or record times when every header stamp is zero) -> the checked ImuLog."""
     notes: list[str] = []
@@ -249,6 +264,7 @@ def _build(
         names=_FIELDS,
         name_row=row_namer(None, "message"),
         notes=notes,
+        on_duplicate=on_duplicate,
     )
 
 

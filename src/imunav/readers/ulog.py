@@ -96,7 +96,7 @@ def ends_mid_message(path: Path) -> bool:
     return bool(buf.size > 16 and _walk_messages(buf) != buf.size)
 
 
-def read_ulog(path: str | Path, *, multi_id: int | None = None) -> ImuLog:
+def read_ulog(path: str | Path, *, multi_id: int | None = None, on_duplicate: str = "error") -> ImuLog:
     """Read ``sensor_combined`` from a PX4 ULog, in imunav's body frame (FLU).
 
     Parameters
@@ -105,6 +105,8 @@ def read_ulog(path: str | Path, *, multi_id: int | None = None) -> ImuLog:
         The ``.ulg`` file.
     multi_id : int, optional
         Which ``sensor_combined`` instance, where the log has several (default: the only one).
+    on_duplicate : {"error", "first", "mean"}
+        Repeated time stamps with different readings (see :func:`imunav.readers.read`).
 
     Returns
     -------
@@ -173,6 +175,7 @@ def read_ulog(path: str | Path, *, multi_id: int | None = None) -> ImuLog:
         names=("timestamp", *_GYRO, *_ACCEL),
         name_row=row_namer(None, "sample"),
         notes=notes,
+        on_duplicate=on_duplicate,
     )
 
 
