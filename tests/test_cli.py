@@ -166,3 +166,107 @@ def test_bag_topic_and_truth_overlap_errors_are_one_line(tmp_path: Path) -> None
     far = tmp_path / "far.tum"
     far.write_text("1000.0 0 0 0 0 0 0 1\n1001.0 1 0 0 0 0 0 1\n")
     assert_one_line_error(run("evaluate", bag, "--truth", far), "overlap")
+
+
+# --- issue 11: output paths checked before the run, gaps, --static from the log start, new flags ------
+
+
+@pytest.mark.parametrize(
+    ("flags", "expected"),
+    [
+        (("-o", "{tmp}/t.json"), "use a .tum, .txt (TUM) or .csv suffix, got '.json'"),
+        (("-o", "{tmp}"), "is a folder, not a file"),
+        (("-o", "{tmp}/name"), "got no suffix"),
+        (("-o", "{tmp}/no/such/t.tum"), "does not exist"),
+        (("-o", "{input}"), "it would be overwritten"),
+        (("--summary", "{input}"), "it would be overwritten"),
+        (("-o", "{tmp}/a.tum", "--summary", "{tmp}/a.tum"), "-o and --summary name the same path"),
+        (("--plot", "{input}"), "is a file, not a folder"),
+    ],
+)
+def test_run_output_paths_are_checked_before_reading(
+    tmp_path: Path, flags: tuple[str, ...], expected: str
+) -> None:
+    """Before: tracebacks (some after the whole run), or the input log overwritten."""
+    log = tmp_path / "x.csv"
+    shutil.copy(SAMPLE, log)
+    before = log.read_bytes()
+    proc = run("run", log, *(f.format(tmp=tmp_path, input=log) for f in flags))
+    assert_one_line_error(proc, expected)
+    assert "samples" not in proc.stdout  # refused before navigating
+    assert log.read_bytes() == before
+
+
+def test_reproduce_needs_one_seed_or_more(tmp_path: Path) -> None:
+    proc = run("reproduce", "-o", tmp_path / "r", "--seeds", "0")
+    assert proc.returncode == 2
+    assert "--seeds: expected a whole number >= 1, got 0" in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def _with_gap(tmp_path: Path, at_s: float = 10.0, gap_s: float = 10.0) -> Path:
+    lines = SAMPLE.read_text().splitlines()
+    out = [lines[0]]
+    for line in lines[1:]:
+        fields = line.split(",")
+        t = int(fields[0])
+        out.append(",".join([str(t + int(gap_s * 1e9) if t >= at_s * 1e9 else t), *fields[1:]]))
+    path = tmp_path / "gap.csv"
+    path.write_text("\n".join(out) + "\n")
+    return path
+
+
+def test_gap_in_motion_is_not_integrated_across(tmp_path: Path) -> None:
+    """Before: warned, then integrated across 10 s (a gravity of 4.4 m/s^2 in the summary, 30 m off)."""
+    proc = run("run", _with_gap(tmp_path), "--summary", tmp_path / "s.json", "-o", tmp_path / "t.tum")
+    assert proc.returncode == 0, proc.stderr
+    assert "IMU-only navigation does not integrate across a gap: navigated segment 1 of 2" in proc.stderr
+    summary = json.loads((tmp_path / "s.json").read_text())
+    assert [s["navigated"] for s in summary["segments"]] == [True, False]
+    assert summary["segments"][0]["stop_s"] == pytest.approx(9.99)
+    assert summary["segments"][1]["start_s"] == pytest.approx(20.0)
+    tum = np.loadtxt(tmp_path / "t.tum")
+    assert tum[-1, 0] == pytest.approx(9.99)  # the trajectory ends at the gap
+    # the same samples without the gap give the same trajectory up to the gap
+    plain = run("run", SAMPLE, "-o", tmp_path / "plain.tum")
+    assert plain.returncode == 0
+    ref = np.loadtxt(tmp_path / "plain.tum")
+    assert summary["calibration"]["gravity_mps2"] == pytest.approx(9.78, abs=0.05)
+    np.testing.assert_allclose(tum[:, 0], ref[: len(tum), 0])
+    assert "segment 1 of 2 between gaps" in proc.stdout
+
+
+def test_static_relative_to_the_log_start(tmp_path: Path) -> None:
+    """``--static +0:+1.5`` is ``--static T0:T0+1.5`` for a log whose clock starts at T0."""
+    lines = SAMPLE.read_text().splitlines()
+    t0_ns = 1_403_715_273_262_142_976
+    shifted = [lines[0]] + [
+        ",".join([str(int(f[0]) + t0_ns), *f[1:]]) for f in (line.split(",") for line in lines[1:])
+    ]
+    path = tmp_path / "epoch.csv"
+    path.write_text("\n".join(shifted) + "\n")
+    rel = run("run", path, "--static", "+0:+1.5", "--summary", tmp_path / "rel.json")
+    assert rel.returncode == 0, rel.stderr
+    cal = json.loads((tmp_path / "rel.json").read_text())["calibration"]
+    assert cal["start_s"] == pytest.approx(t0_ns / 1e9)
+    assert cal["stop_s"] - cal["start_s"] == pytest.approx(1.5, abs=0.011)
+    absolute = run("run", path, "--static", "0:1.5")
+    assert_one_line_error(absolute, "static period 0.0:1.5 s holds 0 samples")
+
+
+def test_rate_and_on_duplicate_flags(tmp_path: Path) -> None:
+    rows = [r.split(",", 1)[1] for r in _rows(600)]
+    path = tmp_path / "notime.csv"
+    path.write_text(HEADER.split(",", 1)[1] + "\n" + "\n".join(rows) + "\n")
+    assert_one_line_error(run("run", path), "--rate HZ")
+    ok = run("run", path, "--rate", "100")
+    assert ok.returncode == 0, ok.stderr
+    assert "600 at 100.0 Hz" in ok.stdout
+    dup = _rows(600)
+    dup[300] = dup[299].split(",", 1)[0] + "," + dup[300].split(",", 1)[1]
+    path = tmp_path / "dup.csv"
+    path.write_text("\n".join([HEADER, *dup]) + "\n")
+    assert_one_line_error(run("run", path), "--on-duplicate first")
+    ok = run("run", path, "--on-duplicate", "mean")
+    assert ok.returncode == 0, ok.stderr
+    assert "kept the mean" in ok.stderr

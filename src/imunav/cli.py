@@ -10,20 +10,26 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from imunav import __version__
+from imunav.cli_checks import (
+    StaticArg,
+    check_outputs,
+    navigate_across_gaps,
+    parse_static,
+    positive_float,
+    positive_int,
+)
 from imunav.errors import ImuNavError, ImuNavWarning, SettingsError
+from imunav.gaps import MAX_GAP_PERIODS
 from imunav.methods import DEFAULT_METHOD, METHODS
 
 EXIT_BAD_INPUT = 2
 
+_parse_static = parse_static  # START:END or +START:+END (from the log start), seconds
 
-def _parse_static(text: str) -> tuple[float, float]:
-    try:
-        start, stop = (float(x) for x in text.split(":"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected START:END in seconds (e.g. 0:2), got {text!r}") from None
-    if not stop > start:
-        raise argparse.ArgumentTypeError(f"expected START < END, got {text!r}")
-    return start, stop
+
+def _static_s(arg: StaticArg | None, log: Any) -> tuple[float, float] | None:
+    """``--static`` in the log's clock (relative times are from its first sample)."""
+    return None if arg is None else arg.resolve(float(log.t_s[0]))
 
 
 def _add_input_options(p: argparse.ArgumentParser) -> None:
@@ -33,6 +39,27 @@ def _add_input_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--accel-units", choices=("m/s2", "g"), help="unit of the accelerometer columns")
     g.add_argument("--topic", help="ROS bag: the sensor_msgs/Imu topic (needed when there are several)")
     g.add_argument("--multi-id", type=int, help="PX4 ULog: the sensor_combined instance")
+    g.add_argument(
+        "--rate", type=positive_float, metavar="HZ", help="csv without a time column: the sample rate, Hz"
+    )
+    g.add_argument(
+        "--on-duplicate",
+        default="error",
+        choices=("error", "first", "mean"),
+        help="samples repeating a time stamp with different readings: stop (default), keep the first, "
+        "or average them",
+    )
+
+
+def _add_gap_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--max-gap",
+        type=positive_float,
+        default=MAX_GAP_PERIODS,
+        metavar="PERIODS",
+        help=f"longest step, in median sample periods, navigated across (default {MAX_GAP_PERIODS:g}); "
+        "the log is cut at longer gaps and one segment is navigated",
+    )
 
 
 def _read(args: argparse.Namespace, path: str | Path | None = None) -> Any:
@@ -45,18 +72,44 @@ def _read(args: argparse.Namespace, path: str | Path | None = None) -> Any:
         accel_units=args.accel_units,
         topic=args.topic,
         multi_id=args.multi_id,
+        rate_hz=args.rate,
+        on_duplicate=args.on_duplicate,
+    )
+
+
+def _navigate(args: argparse.Namespace, log: Any, method: str, **kw: Any) -> tuple[Any, Any, list[Any]]:
+    """Navigate ``log`` without integrating across a gap: (trajectory, the log navigated, segments)."""
+    from imunav.pipeline import navigate
+
+    static = _static_s(args.static, log)
+    return navigate_across_gaps(
+        log,
+        lambda part: navigate(part, method, static=static, **kw),
+        static_s=static,
+        max_gap_periods=args.max_gap,
     )
 
 
 def _cmd_run(args: argparse.Namespace, out: TextIO) -> int:
-    from imunav.pipeline import navigate
     from imunav.presets import get_preset
     from imunav.summary import format_summary, run_summary
 
-    log = _read(args)
-    traj = navigate(log, args.method, get_preset(args.preset), static=args.static, causal=args.causal)
+    check_outputs(
+        {"the input": args.input},
+        {"-o": args.output, "--summary": args.summary},
+        {"--plot": args.plot},
+        trajectory="-o",
+    )
+    whole = _read(args)
+    traj, log, segments = _navigate(
+        args, whole, args.method, settings=get_preset(args.preset), causal=args.causal
+    )
     summary = run_summary(log, traj)
+    summary["log_samples"] = len(whole)
+    summary["navigated_span_s"] = [float(traj.t_s[0]), float(traj.t_s[-1])]
+    summary["segments"] = [seg.as_dict() for seg in segments]
     print(format_summary(summary), file=out)
+    print(_navigated_line(whole, traj, segments), file=out)
     if args.output:
         from imunav.writers import write
 
@@ -73,6 +126,18 @@ def _cmd_run(args: argparse.Namespace, out: TextIO) -> int:
         paths = plot_run(log, traj, args.plot)
         print(f"wrote      {len(paths)} figures in {args.plot}", file=out)
     return 0
+
+
+def _navigated_line(whole: Any, traj: Any, segments: list[Any]) -> str:
+    """What of the log the trajectory covers (a static period given later, a segment between gaps)."""
+    line = (
+        f"navigated  t={traj.t_s[0]:.3f}..{traj.t_s[-1]:.3f} s: {len(traj)} of {len(whole)} samples"
+        f" (log t={whole.t_s[0]:.3f}..{whole.t_s[-1]:.3f} s)"
+    )
+    if segments:
+        k = next(i for i, s in enumerate(segments) if s.navigated)
+        line += f"; segment {k + 1} of {len(segments)} between gaps"
+    return line
 
 
 def _cmd_methods(_args: argparse.Namespace, out: TextIO) -> int:
@@ -122,12 +187,14 @@ def _cmd_evaluate(args: argparse.Namespace, out: TextIO) -> int:
         from imunav.suite import run_suite
 
         out_dir = Path(args.output or "out/eval-real")
+        check_outputs({"the --suite folder": args.suite}, {}, {"-o": str(out_dir)})
         result = run_suite(Path(args.suite), out_dir)
         print(result.markdown_path.read_text(encoding="utf-8"), file=out)
         print(f"wrote      {result.markdown_path} and {result.json_path}", file=out)
         return 0
     if not args.input or not args.truth:
         raise SettingsError("give TRAJ (or an IMU log) and --truth GT, or --suite DATA_DIR")
+    check_outputs({"the input": args.input, "the --truth file": args.truth}, {}, {"-o": args.output})
     from imunav.readers import read_truth
 
     truth = read_truth(args.truth)
@@ -136,11 +203,10 @@ def _cmd_evaluate(args: argparse.Namespace, out: TextIO) -> int:
         trajs = [_trajectory_file(args.input)]
     else:
         from imunav.methods import METHODS
-        from imunav.pipeline import navigate
 
         log = _read(args)
         names = list(METHODS) if args.method == "all" else [args.method]
-        trajs = [navigate(log, name, static=args.static) for name in names]
+        trajs = [_navigate(args, log, name)[0] for name in names]
     for traj in trajs:
         report = evaluate(traj, truth, alignment=args.alignment)
         print(report.to_markdown(), file=out)
@@ -163,6 +229,7 @@ def _is_trajectory_csv(path: str) -> bool:
 def _cmd_reproduce(args: argparse.Namespace, out: TextIO) -> int:
     from imunav.report.reproduce import reproduce
 
+    check_outputs({}, {}, {"-o": args.output})
     result = reproduce(Path(args.output), seeds=args.seeds, progress=not args.quiet)
     print(f"wrote      {result.report_md} and {result.report_html}", file=out)
     return 0
@@ -201,8 +268,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="DIR", help="write PNG figures into DIR")
     p.add_argument("--summary", metavar="JSON", help="write the run summary as JSON")
     p.add_argument(
-        "--static", type=_parse_static, metavar="START:END", help="static period to calibrate from, seconds"
+        "--static",
+        type=_parse_static,
+        metavar="START:END",
+        help="static period to calibrate from, seconds in the log's clock, or +START:+END from its start",
     )
+    _add_gap_option(p)
     p.add_argument(
         "--causal", action="store_true", help="use past samples only (what the streaming navigator computes)"
     )
@@ -261,8 +332,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--method", default=DEFAULT_METHOD, choices=(*METHODS, "all"), help="for an IMU log: method(s) to run"
     )
     p.add_argument(
-        "--static", type=_parse_static, metavar="START:END", help="for an IMU log: static period, s"
+        "--static",
+        type=_parse_static,
+        metavar="START:END",
+        help="for an IMU log: static period, s (+START:+END from the log start)",
     )
+    _add_gap_option(p)
     p.add_argument("-o", "--output", metavar="DIR", help="write error plots (or the suite's table) into DIR")
     _add_input_options(p)
     p.set_defaults(func=_cmd_evaluate)
@@ -275,7 +350,9 @@ def build_parser() -> argparse.ArgumentParser:
         "simulated data with the paper's sensor levels; write report.md, report.html and Figures 3-6.",
     )
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder")
-    p.add_argument("--seeds", type=int, default=50, help="Monte-Carlo seeds for Table 1 (default 50)")
+    p.add_argument(
+        "--seeds", type=positive_int, default=50, help="Monte-Carlo seeds for Table 1 (default 50, >= 1)"
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_reproduce)
 

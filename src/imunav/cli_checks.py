@@ -1,0 +1,249 @@
+"""Checks and helpers of the ``imunav`` subcommands: output paths before any work, ``--static``
+times (absolute or relative to the log start), and navigating a log with gaps segment by segment.
+
+Kept out of :mod:`imunav.cli` so the parser stays a parser: every function here raises the
+project's errors (:class:`~imunav.errors.SettingsError`, :class:`~imunav.errors.CalibrationError`)
+with one line that names the flag.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import warnings
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any, NamedTuple
+
+from imunav.errors import CalibrationError, ImuNavWarning, SettingsError
+from imunav.gaps import MAX_GAP_PERIODS, find_gaps, segment_bounds
+from imunav.readers.fastcsv import number
+from imunav.records import ImuLog, Trajectory
+from imunav.writers import TRAJECTORY_SUFFIXES, trajectory_suffix_message
+
+
+class StaticArg(NamedTuple):
+    """``--static START:END``: seconds in the log's clock, or after the log's first sample (``+2.5``)."""
+
+    start: float
+    stop: float
+    start_relative: bool
+    stop_relative: bool
+
+    def resolve(self, t0_s: float) -> tuple[float, float]:
+        """(start_s, stop_s) in the log's clock, for a log whose first sample is at ``t0_s``."""
+        return (
+            self.start + (t0_s if self.start_relative else 0.0),
+            self.stop + (t0_s if self.stop_relative else 0.0),
+        )
+
+    def __str__(self) -> str:
+        a = ("+" if self.start_relative else "") + f"{self.start:g}"
+        return a + ":" + ("+" if self.stop_relative else "") + f"{self.stop:g}"
+
+
+def parse_static(text: str) -> StaticArg:
+    """argparse type of ``--static``: ``10.5:12.9`` (log clock) or ``+0:+2.5`` (from the log start)."""
+    parts = text.split(":")
+    try:
+        if len(parts) != 2:
+            raise ValueError(text)
+        rel = [p.strip().startswith("+") for p in parts]
+        start, stop = (number(p.strip().lstrip("+")) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected START:END in seconds (e.g. 0:2, or +0:+2.5 from the log start), got {text!r}"
+        ) from None
+    arg = StaticArg(start, stop, rel[0], rel[1])
+    if rel[0] == rel[1] and not stop > start:
+        raise argparse.ArgumentTypeError(f"expected START < END, got {text!r}")
+    return arg
+
+
+def positive_int(text: str) -> int:
+    """argparse type of counts that must be >= 1 (``--seeds``)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {value}")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """argparse type of rates and limits that must be > 0 (``--rate``, ``--max-gap``)."""
+    try:
+        value = number(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
+    return value
+
+
+def _same(a: Path, b: Path) -> bool:
+    if a.resolve() == b.resolve():
+        return True
+    try:
+        return a.exists() and b.exists() and os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+def check_outputs(
+    inputs: Mapping[str, str | None],
+    files: Mapping[str, str | None],
+    dirs: Mapping[str, str | None] | None = None,
+    *,
+    trajectory: str | None = None,
+) -> None:
+    """Refuse output paths that would fail after the work, or destroy an input, before any work.
+
+    Parameters
+    ----------
+    inputs : {label: path}
+        What is read (``INPUT``, ``--truth``): never written, nor a file inside an input folder.
+    files : {flag: path}
+        Output files (``-o``, ``--summary``): not a folder, in a folder that exists, all different.
+    dirs : {flag: path}
+        Output folders (``--plot``, ``-o DIR``): not an existing file, not an input.
+    trajectory : str, optional
+        The flag of ``files`` that takes a trajectory: its suffix must be a trajectory format's.
+    """
+    outs = {flag: Path(p) for flag, p in files.items() if p}
+    folders = {flag: Path(p) for flag, p in (dirs or {}).items() if p}
+    ins = {label: Path(p) for label, p in inputs.items() if p}
+    for flag, p in outs.items():
+        if p.is_dir():
+            hint = f"; give a file name such as {p / 'traj.tum'}" if flag == trajectory else ""
+            raise SettingsError(f"{flag} {p}: is a folder, not a file{hint}")
+        if not p.parent.is_dir():
+            raise SettingsError(f"{flag} {p}: the folder {p.parent} does not exist")
+        if flag == trajectory and p.suffix.lower() not in TRAJECTORY_SUFFIXES:
+            raise SettingsError(
+                trajectory_suffix_message(p).replace("cannot write", f"{flag}: cannot write", 1)
+            )
+    for flag, p in folders.items():
+        if p.exists() and not p.is_dir():
+            raise SettingsError(f"{flag} {p}: is a file, not a folder")
+    every = list(outs.items()) + list(folders.items())
+    for label, src in ins.items():
+        for flag, p in every:
+            if _same(p, src):
+                raise SettingsError(f"{flag} {p}: is {label}; it would be overwritten")
+            if src.is_dir() and p.exists() and p.resolve().is_relative_to(src.resolve()) and p.is_file():
+                raise SettingsError(
+                    f"{flag} {p}: is a file of the input folder {src}; it would be overwritten"
+                )
+    for i, (flag_a, a) in enumerate(every):
+        for flag_b, b in every[i + 1 :]:
+            if _same(a, b):
+                raise SettingsError(
+                    f"{flag_a} and {flag_b} name the same path {a}; one would overwrite the other"
+                )
+
+
+class Segment(NamedTuple):
+    """One stretch of a log between gaps: sample range, times, and whether it was navigated."""
+
+    start: int
+    stop: int
+    start_s: float
+    stop_s: float
+    navigated: bool
+    note: str
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready view for the summary."""
+        return {
+            "samples": self.stop - self.start,
+            "start_s": self.start_s,
+            "stop_s": self.stop_s,
+            "navigated": self.navigated,
+            "note": self.note,
+        }
+
+
+def navigate_across_gaps(
+    log: ImuLog,
+    nav: Callable[[ImuLog], Trajectory],
+    *,
+    static_s: tuple[float, float] | None,
+    max_gap_periods: float = MAX_GAP_PERIODS,
+) -> tuple[Trajectory, ImuLog, list[Segment]]:
+    """Navigate a log without integrating across a gap: the first segment that calibrates.
+
+    A step longer than ``max_gap_periods`` median periods cuts the log (:func:`imunav.gaps.find_gaps`).
+    With a static period given, the segment holding it is navigated; else the segments are tried
+    in order and the first one with a static period at its start is navigated. The others are
+    reported (warning and ``segments`` list), never joined.
+
+    Returns
+    -------
+    (trajectory, navigated segment's log, segments)
+        ``segments`` is empty when the log has no gap.
+    """
+    gaps = find_gaps(log.t_s, max_gap_periods)
+    if not gaps:
+        return nav(log), log, []
+    bounds = segment_bounds(len(log), gaps)
+    t = log.t_s
+    if static_s is not None:
+        inside = [(a, b) for a, b in bounds if t[a] <= static_s[0] <= t[b - 1]]
+        if inside and static_s[1] > t[inside[0][1] - 1]:
+            raise SettingsError(
+                f"--static {static_s[0]:.6g}:{static_s[1]:.6g} spans a gap of the log (segment "
+                f"{t[inside[0][0]]:.6g}..{t[inside[0][1] - 1]:.6g} s); "
+                "give a static period inside one segment"
+            )
+        order = inside or bounds
+    else:
+        order = bounds
+    chosen: tuple[int, int] | None = None
+    traj: Trajectory | None = None
+    why: dict[tuple[int, int], str] = {}
+    for a, b in order:
+        if b - a < 2:
+            why[(a, b)] = "one sample"
+            continue
+        try:
+            traj = nav(log.slice(a, b))
+        except CalibrationError as err:
+            why[(a, b)] = f"not navigated: {err}"
+            continue
+        chosen = (a, b)
+        break
+    longest = max(dt for _, dt in gaps)
+    what = (
+        f"{log.meta.get('source', 'the log')}: {len(gaps)} gap(s) longer than {max_gap_periods:g} "
+        "sample periods "
+        f"(longest {longest:.4g} s, first at t={t[gaps[0][0] - 1]:.6f} s); IMU-only navigation does not "
+        "integrate across a gap"
+    )
+    if traj is None or chosen is None:
+        first = next(iter(why.values()), "")
+        raise CalibrationError(f"{what}, and no segment between them could be navigated ({first})")
+    segments = [
+        Segment(
+            a,
+            b,
+            float(t[a]),
+            float(t[b - 1]),
+            (a, b) == chosen,
+            "navigated"
+            if (a, b) == chosen
+            else why.get((a, b), "not navigated: after the navigated segment"),
+        )
+        for a, b in bounds
+    ]
+    k = next(i for i, s in enumerate(segments) if s.navigated)
+    message = (
+        f"{what}: navigated segment {k + 1} of {len(segments)} "
+        f"(t={segments[k].start_s:.3f}..{segments[k].stop_s:.3f} s, "
+        f"{segments[k].stop - segments[k].start} samples); "
+        "the others are listed in the summary (give --max-gap PERIODS to accept longer steps)"
+    )
+    warnings.warn(message, ImuNavWarning, stacklevel=2)
+    seg_log = log.slice(*chosen).with_meta(warnings=[*log.meta.get("warnings", []), message])
+    return traj, seg_log, segments
