@@ -37,7 +37,14 @@ def samples(n: int = 300, t0_ns: int = 1_700_000_000_123_456_789, seed: int = 1)
 
 
 def _imu_msg(
-    store: Any, stamp_ns: int, gyro: np.ndarray, accel: np.ndarray, *, frame_id: str, seq: int
+    store: Any,
+    stamp_ns: int,
+    gyro: np.ndarray,
+    accel: np.ndarray,
+    *,
+    frame_id: str,
+    seq: int,
+    cov0: tuple[float, float] = (0.0, 0.0),
 ) -> Any:
     t = store.types
     time = t["builtin_interfaces/msg/Time"](sec=int(stamp_ns // 10**9), nanosec=int(stamp_ns % 10**9))
@@ -49,14 +56,16 @@ def _imu_msg(
     )
     v3, quat = t["geometry_msgs/msg/Vector3"], t["geometry_msgs/msg/Quaternion"]
     cov = np.zeros(9, dtype=np.float64)
+    gcov, acov = cov.copy(), cov.copy()
+    gcov[0], acov[0] = cov0
     return t[IMU](
         header=header,
         orientation=quat(x=0.0, y=0.0, z=0.0, w=1.0),
         orientation_covariance=cov,
         angular_velocity=v3(x=float(gyro[0]), y=float(gyro[1]), z=float(gyro[2])),
-        angular_velocity_covariance=cov,
+        angular_velocity_covariance=gcov,
         linear_acceleration=v3(x=float(accel[0]), y=float(accel[1]), z=float(accel[2])),
-        linear_acceleration_covariance=cov,
+        linear_acceleration_covariance=acov,
     )
 
 
@@ -70,6 +79,8 @@ def write_bag(
     zero_stamps: bool = False,
     extra_string_topic: bool = False,
     order: np.ndarray | None = None,
+    cov0: tuple[float, float] | None = None,
+    cov0_from: int = 0,
 ) -> Path:
     """A bag with real sensor_msgs/Imu messages on ``topics`` written by rosbags' own writers.
 
@@ -98,7 +109,8 @@ def write_bag(
         for k in range(n) if order is None else order.tolist():
             stamp = 0 if zero_stamps else int(data["stamp_ns"][k])
             frame = frame_id if isinstance(frame_id, str) else frame_id[k]
-            msg = _imu_msg(store, stamp, data["gyro"][k], data["accel"][k], frame_id=frame, seq=k)
+            c0 = cov0 if cov0 is not None and k >= cov0_from else (0.0, 0.0)
+            msg = _imu_msg(store, stamp, data["gyro"][k], data["accel"][k], frame_id=frame, seq=k, cov0=c0)
             raw = serialize(msg, IMU)
             for conn in conns:
                 writer.write(conn, int(data["stamp_ns"][k]) + 1000, raw)  # record time 1 us after the stamp
@@ -368,3 +380,16 @@ def test_sqlite_pending_write_ahead_log_is_read(
     np.testing.assert_array_equal(log.gyro_b_radps, data["gyro"][:expected])
     assert log.meta["source"] == str(path)
     assert {f.name: f.read_bytes() for f in path.iterdir()} == before  # nothing written next to the input
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize(("cov0", "what"), [((-1.0, 0.0), "gyro"), ((0.0, -1.0), "accelerometer")])
+@pytest.mark.parametrize("fast", [True, False])
+def test_rep145_no_data_is_refused(
+    tmp_path: Path, kind: str, cov0: tuple[float, float], what: str, fast: bool
+) -> None:
+    """Issue 11.8: covariance[0] = -1 (REP 145: no such data) was ignored and the zeros navigated."""
+    path = write_bag(tmp_path, kind, samples(n=100), cov0=cov0, cov0_from=60)
+    field = "angular_velocity_covariance" if what == "gyro" else "linear_acceleration_covariance"
+    with pytest.raises(ReaderError, match=rf"message 61 has {field}\[0\] = -1, .*no {what} data \(40 of 100"):
+        read_rosbag(path, fast=fast)

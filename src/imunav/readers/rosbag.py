@@ -41,6 +41,8 @@ class Decoded:
         self.gyro = np.zeros((n, 3), dtype=np.float64)
         self.accel = np.zeros((n, 3), dtype=np.float64)
         self.frame_ids: set[str] = set()
+        #: element 0 of angular_velocity_covariance and linear_acceleration_covariance (-1: no data)
+        self.cov0 = np.zeros((n, 2), dtype=np.float64)
 
     @classmethod
     def of(
@@ -49,10 +51,11 @@ class Decoded:
         gyro: NDArray[np.float64],
         accel: NDArray[np.float64],
         frames: set[str],
+        cov0: NDArray[np.float64],
     ) -> Decoded:
         """Wrap arrays decoded elsewhere (the direct sqlite3 path)."""
         out = cls(0)
-        out.stamp_ns, out.gyro, out.accel, out.frame_ids = stamp_ns, gyro, accel, frames
+        out.stamp_ns, out.gyro, out.accel, out.frame_ids, out.cov0 = stamp_ns, gyro, accel, frames, cov0
         return out
 
 
@@ -66,9 +69,9 @@ def _layout(ros2: bool, strlen: int) -> tuple[np.dtype[Any], int]:
     pos = 16 + strlen
     if ros2:
         pos += -(pos - 4) % 8
-    names = ["enc", "sec", "nsec", "slen", "gyro", "accel"]
-    formats: list[Any] = ["V4", "<i4" if ros2 else "<u4", "<u4", "<u4", ("<f8", 3), ("<f8", 3)]
-    offsets = [0, 4, 8, 12, pos + 8 * 13, pos + 8 * 25]
+    names = ["enc", "sec", "nsec", "slen", "gyro", "accel", "gcov0", "acov0"]
+    formats: list[Any] = ["V4", "<i4" if ros2 else "<u4", "<u4", "<u4", ("<f8", 3), ("<f8", 3), "<f8", "<f8"]
+    offsets = [0, 4, 8, 12, pos + 8 * 13, pos + 8 * 25, pos + 8 * 16, pos + 8 * 28]
     if strlen:
         names.append("frame")
         formats.append(f"S{strlen}")  # "S" drops the trailing NUL of the CDR string
@@ -101,6 +104,8 @@ def decode_fast(raws: list[bytes], *, ros2: bool) -> Decoded | None:
         out.stamp_ns[idx] = sec * 1_000_000_000 + arr["nsec"].astype(np.int64)
         out.gyro[idx] = arr["gyro"]
         out.accel[idx] = arr["accel"]
+        out.cov0[idx, 0] = arr["gcov0"]
+        out.cov0[idx, 1] = arr["acov0"]
         names = np.unique(arr["frame"]).tolist() if strlen else [b""]
         out.frame_ids.update(name.decode("utf-8", "replace") for name in names)
     return out
@@ -116,6 +121,7 @@ def decode_slow(deserialize: Any, raws: list[bytes]) -> Decoded:
         w, a = msg.angular_velocity, msg.linear_acceleration
         out.gyro[k] = (w.x, w.y, w.z)
         out.accel[k] = (a.x, a.y, a.z)
+        out.cov0[k] = (msg.angular_velocity_covariance[0], msg.linear_acceleration_covariance[0])
         out.frame_ids.add(str(msg.header.frame_id))
     return out
 
@@ -167,7 +173,7 @@ def read_rosbag(
         )
     found = read_direct(source, topic, imu_type=IMU_TYPE, choose=_choose_topic) if fast and direct else None
     if found is not None:
-        got = Decoded.of(found.stamp_ns, found.gyro, found.accel, found.frame_ids)
+        got = Decoded.of(found.stamp_ns, found.gyro, found.accel, found.frame_ids, found.cov0)
         return _build(source, found.topic, got, found.record_ns, True, "sqlite-direct", on_duplicate)
     try:
         with AnyReader([source], default_typestore=get_typestore(Stores.LATEST)) as reader:
@@ -235,6 +241,7 @@ def _build(
     on_duplicate: str = "error",
 ) -> ImuLog:
     """Header stamps (or record times when every header stamp is zero) -> the checked ImuLog."""
+    _check_rep145(source, topic, decoded.cov0)
     notes: list[str] = []
     stamp_ns = decoded.stamp_ns
     time_source = "header"
@@ -266,6 +273,24 @@ def _build(
         notes=notes,
         on_duplicate=on_duplicate,
     )
+
+
+def _check_rep145(source: Path, topic: str, cov0: NDArray[np.float64]) -> None:
+    """Refuse messages that say they carry no gyro or no accelerometer data (REP 145: covariance[0] = -1).
+
+    Such a message holds zeros in that vector; navigating them would integrate zeros as if measured.
+    """
+    for j, (field, what) in enumerate(
+        (("angular_velocity_covariance", "gyro"), ("linear_acceleration_covariance", "accelerometer"))
+    ):
+        none = np.flatnonzero(cov0[:, j] == -1.0)
+        if none.size:
+            raise ReaderError(
+                f"{source}: {topic}: message {int(none[0]) + 1} has {field}[0] = -1, which by REP 145 means it "
+                f"carries no {what} data ({none.size} of {cov0.shape[0]} messages); imunav needs both the "
+                "gyro and the accelerometer in every message (a driver publishing them on separate "
+                "topics must be merged first)"
+            )
 
 
 def _ns_to_s(stamp_ns: NDArray[np.int64]) -> NDArray[np.float64]:

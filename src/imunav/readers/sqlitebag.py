@@ -98,6 +98,7 @@ def _read_imu(  # noqa: PLR0911 - one return per way a page can be unexpected
     record_ns: NDArray[np.int64],
     gyro: NDArray[np.uint64],
     accel: NDArray[np.uint64],
+    cov0: NDArray[np.uint64],
 ) -> tuple[int, int, int]:
     """Imu messages of ``topic_id`` in the table B-tree at page ``root``: (rows, reason, first offset).
 
@@ -105,7 +106,8 @@ def _read_imu(  # noqa: PLR0911 - one return per way a page can be unexpected
     data); each ``data`` blob of the topic must be a little-endian CDR ``sensor_msgs/Imu`` of one
     fixed layout (the first message's frame_id length, the same frame_id bytes in every message).
     Header stamps go to ``stamp_ns``, record stamps to ``record_ns``, and the raw float64 bits of
-    angular_velocity and linear_acceleration to the (n, 3) ``gyro`` / ``accel`` (uint64 views).
+    angular_velocity and linear_acceleration to the (n, 3) ``gyro`` / ``accel`` (uint64 views), and
+    element 0 of their covariances to the (n, 2) ``cov0`` (-1 there: no such data, REP 145).
     Every offset is checked against its page, so a damaged file gives a reason, never a bad read.
     Reasons (0 = read): 1 page number out of the file, 2 not a table B-tree page, 3 cell outside
     its page, 4 payload on overflow pages, 5 record not (NULL, int, int, blob), 6 more rows than
@@ -220,6 +222,8 @@ def _read_imu(  # noqa: PLR0911 - one return per way a page can be unexpected
             for c in range(3):
                 gyro[n, c] = _le(buf, p + gyro_at + 8 * c, 8)
                 accel[n, c] = _le(buf, p + accel_at + 8 * c, 8)
+            cov0[n, 0] = _le(buf, p + gyro_at + 24, 8)
+            cov0[n, 1] = _le(buf, p + accel_at + 24, 8)
             n += 1
         sp -= 1
     return n, 0, first
@@ -238,6 +242,7 @@ class Direct(NamedTuple):
     gyro: NDArray[np.float64]
     accel: NDArray[np.float64]
     frame_ids: set[str]
+    cov0: NDArray[np.float64]
 
 
 Chooser = Callable[[Path, dict[str, str | None], str | None], str]
@@ -333,7 +338,9 @@ def _connect(path: Path) -> sqlite3.Connection:
     return sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro&immutable=1", uri=True)
 
 
-Rows = tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], NDArray[np.float64], str]
+Rows = tuple[
+    NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], NDArray[np.float64], str, NDArray[np.float64]
+]
 
 
 def _file_rows(path: Path, topic: str, imu_type: str) -> Rows | None:
@@ -384,9 +391,10 @@ def _file_rows(path: Path, topic: str, imu_type: str) -> Rows | None:
     record = np.empty(count, dtype=np.int64)
     gyro = np.empty((count, 3), dtype=np.float64)
     accel = np.empty((count, 3), dtype=np.float64)
+    cov0 = np.empty((count, 2), dtype=np.float64)
     n, reason, first = _read_imu(
         buf, page_size, usable, int(tables["messages"]), int(ids[0]), stamp, record,
-        gyro.view(np.uint64), accel.view(np.uint64),
+        gyro.view(np.uint64), accel.view(np.uint64), cov0.view(np.uint64),
     )  # fmt: skip
     if reason:
         raise _Unsupported
@@ -395,11 +403,11 @@ def _file_rows(path: Path, topic: str, imu_type: str) -> Rows | None:
     flen = int.from_bytes(bytes(buf[first + 12 : first + 16]), "little")
     frame = bytes(buf[first + 16 : first + 16 + flen]).rstrip(b"\x00").decode("utf-8", "replace")
     del buf
-    stamp, record, gyro, accel = stamp[:n], record[:n], gyro[:n], accel[:n]
+    stamp, record, gyro, accel, cov0 = stamp[:n], record[:n], gyro[:n], accel[:n], cov0[:n]
     if n > 1 and np.any(record[1:] < record[:-1]):
         order = np.argsort(record, kind="stable")  # the timestamp index: ties in rowid order
-        stamp, record, gyro, accel = stamp[order], record[order], gyro[order], accel[order]
-    return stamp, record, gyro, accel, frame
+        stamp, record, gyro, accel, cov0 = stamp[order], record[order], gyro[order], accel[order], cov0[order]
+    return stamp, record, gyro, accel, frame, cov0
 
 
 def read_direct(source: Path, topic: str | None, *, imu_type: str, choose: Chooser) -> Direct | None:
@@ -422,10 +430,11 @@ def read_direct(source: Path, topic: str | None, *, imu_type: str, choose: Choos
     if not parts:
         return None
     if len(parts) == 1:
-        stamp, record, gyro, accel, _ = parts[0]
+        stamp, record, gyro, accel, _, cov0 = parts[0]
     else:
         stamp = np.concatenate([p[0] for p in parts])
         record = np.concatenate([p[1] for p in parts])
         gyro = np.concatenate([p[2] for p in parts])
         accel = np.concatenate([p[3] for p in parts])
-    return Direct(topic, stamp, record, gyro, accel, {p[4] for p in parts})
+        cov0 = np.concatenate([p[5] for p in parts])
+    return Direct(topic, stamp, record, gyro, accel, {p[4] for p in parts}, cov0)
