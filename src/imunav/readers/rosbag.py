@@ -286,8 +286,8 @@ def _check_rep145(source: Path, topic: str, cov0: NDArray[np.float64]) -> None:
         none = np.flatnonzero(cov0[:, j] == -1.0)
         if none.size:
             raise ReaderError(
-                f"{source}: {topic}: message {int(none[0]) + 1} has {field}[0] = -1, which by REP 145 means it "
-                f"carries no {what} data ({none.size} of {cov0.shape[0]} messages); imunav needs both the "
+                f"{source}: {topic}: message {int(none[0]) + 1} has {field}[0] = -1, which by REP 145 "
+                f"means it carries no {what} data ({none.size} of {cov0.shape[0]} messages); imunav needs both the "
                 "gyro and the accelerometer in every message (a driver publishing them on separate "
                 "topics must be merged first)"
             )
