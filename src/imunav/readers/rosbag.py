@@ -288,8 +288,8 @@ def _check_rep145(source: Path, topic: str, cov0: NDArray[np.float64]) -> None:
             raise ReaderError(
                 f"{source}: {topic}: message {int(none[0]) + 1} has {field}[0] = -1, which by REP 145 "
                 f"means it carries no {what} data ({none.size} of {cov0.shape[0]} messages); "
-                "imunav needs both the gyro and the accelerometer in every message (a driver publishing them on separate "
-                "topics must be merged first)"
+                "imunav needs both the gyro and the accelerometer in every message "
+                "(a driver publishing them on separate topics must be merged first)"
             )
 
 
