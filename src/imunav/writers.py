@@ -162,7 +162,7 @@ def write_ros2_bag(
 def write_tum_truth(truth: GroundTruth, path: str | Path) -> Path:
     """Ground truth as TUM ``t x y z qx qy qz qw`` (needs ``quat_wxyz``)."""
     if truth.quat_wxyz is None:
-        raise ValueError("a TUM file needs attitude: this GroundTruth has no quat_wxyz")
+        raise SettingsError("a TUM file needs attitude: this GroundTruth has no quat_wxyz")
     q = truth.quat_wxyz
     table = np.column_stack([truth.t_s, truth.pos_w_m, q[:, 1:4], q[:, 0]])
     return _write_table(Path(path), table, " ", header=None)

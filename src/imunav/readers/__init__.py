@@ -18,6 +18,7 @@ are listed in ``meta["warnings"]``; gaps are listed in ``meta["gaps"]``.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Final
 
@@ -50,6 +51,8 @@ def detect_format(path: str | Path) -> tuple[str, Path]:
     bag (``metadata.yaml``), a EuRoC folder (``mav0/imu0/data.csv`` or ``imu0/data.csv``), or a folder
     holding exactly one ``.db3``/``.mcap`` file.
     """
+    if not isinstance(path, str | os.PathLike):
+        raise SettingsError(f"expected a file or folder path (str or Path), got {type(path).__name__}")
     p = Path(path)
     if not p.exists():
         raise ReaderError(f"{p}: no such file or folder")

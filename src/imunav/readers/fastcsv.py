@@ -395,7 +395,7 @@ def parse_slow(
         """True (and noted) when line i and every later line are non-data: a spreadsheet's trailer."""
         rest = [r.strip() for r in lines[i : last + 1]]
         rest = [r for r in rest if r and not r.startswith("#")]
-        if len(rest) > MAX_TRAILING_JUNK or any(_is_data_row(split(r), ncols, wanted) for r in rest):
+        if len(rest) > MAX_TRAILING_JUNK or not all(_is_junk(split(r), ncols, wanted) for r in rest):
             return False
         notes.append(
             f"{source}: dropped {len(rest)} trailing non-data line(s) from line {line_no} "
@@ -457,13 +457,18 @@ def number(text: str) -> float:
     return float(text)
 
 
-def _is_data_row(fields: list[str], ncols: int, wanted: list[int]) -> bool:
+def _is_junk(fields: list[str], ncols: int, wanted: list[int]) -> bool:
+    """A footer line: another field count than the header, or not one number in the wanted columns.
+
+    A line of the right shape with some numbers and one bad value is a damaged data line: an error.
+    """
     if len(fields) != ncols:
-        return False
-    try:
-        for c in wanted:
+        return True
+    for c in wanted:
+        try:
             number(fields[c])
-    except ValueError:
+        except ValueError:
+            continue
         return False
     return True
 

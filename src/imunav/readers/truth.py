@@ -20,13 +20,14 @@ so the choice of East for x only fixes a rotation about z.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any, Final
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from imunav.errors import ReaderError, RecordError
+from imunav.errors import ReaderError, RecordError, SettingsError
 from imunav.frames import euler_to_quat_wxyz, euler_to_rotation
 from imunav.readers.common import warn
 from imunav.readers.csvlog import Header, header_table, is_blank, read_header, split_unit
@@ -66,6 +67,8 @@ def read_truth(path: str | Path) -> GroundTruth:
     ReaderError
         Missing/empty file, unknown layout (names the columns found), bad values.
     """
+    if not isinstance(path, str | os.PathLike):
+        raise SettingsError(f"expected a file or folder path (str or Path), got {type(path).__name__}")
     source = Path(path)
     if source.is_dir():
         source = find_in_folder(source, TRUTH_CANDIDATES, "a EuRoC ground truth csv")
@@ -127,7 +130,9 @@ def _check_time(source: Path, t_s: FloatArray, table: Table) -> None:
     if steps.size and not np.all(steps > 0):
         k = int(np.argmax(steps <= 0)) + 1
         what = "repeats the time" if steps[k - 1] == 0 else "goes back in time"
-        raise ReaderError(f"{source}: line {int(table.lines[k])} {what} ({t_s[k]!r} after {t_s[k - 1]!r})")
+        raise ReaderError(
+            f"{source}: line {int(table.lines[k])} {what} ({float(t_s[k])!r} after {float(t_s[k - 1])!r})"
+        )
 
 
 def _read_tum(source: Path, data: bytes) -> GroundTruth:
