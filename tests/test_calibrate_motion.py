@@ -49,3 +49,26 @@ def test_low_rate_message_names_the_rate() -> None:
     log = static_log(30.0, rate_hz=4.0)  # 4 Hz: 2 samples in 0.5 s (a ms log read as s looks like this)
     with pytest.raises(CalibrationError, match=r"only 2 samples in the first 0.5 s \(median rate 4 Hz"):
         calibrate(log)
+
+
+@pytest.mark.parametrize(
+    ("origin", "expected", "absent"),
+    [
+        ("header", "the header says g: is the file right?", "--accel-units"),
+        ("message", "the message format fixes m/s^2", "--accel-units"),
+        ("user", "--accel-units m/s2|g", "header says"),
+    ],
+)
+def test_gravity_hint_does_not_contradict_the_header(origin: str, expected: str, absent: str) -> None:
+    """Issue 11.9: '--accel-units m/s2' was suggested for a header in g (and for bags, which reject it)."""
+    log = static_log(5.0)
+    scaled = ImuLog(
+        log.t_s,
+        log.gyro_b_radps,
+        log.accel_b_mps2 / 9.80665 * 0.5,
+        {"units": {"accel": "g"}, "units_source": {"accel": origin}},
+    )
+    with pytest.raises(CalibrationError) as info:
+        calibrate(scaled)
+    assert expected in str(info.value)
+    assert absent not in str(info.value)

@@ -87,6 +87,17 @@ def _stats(log: ImuLog, lo: int, hi: int) -> Calibration:
     )
 
 
+def _accel_units_hint(log: ImuLog) -> str:
+    """Where to look for a wrong accelerometer unit: the flag only where a flag can change it."""
+    units = log.meta.get("units", {}) or {}
+    origin = (log.meta.get("units_source", {}) or {}).get("accel")
+    if origin == "header":
+        return f"the header says {units.get('accel')}: is the file right?"
+    if origin in {"message", "ulog"}:
+        return f"the {origin} format fixes m/s^2: is the recording right?"
+    return "are the accelerometer units right (--accel-units m/s2|g)?"
+
+
 def _check_quiet(log: ImuLog, lo: int, hi: int, settings: StaticSettings, what: str) -> None:
     gyro_std = log.gyro_b_radps[lo:hi].std(axis=0)
     accel_std = log.accel_b_mps2[lo:hi].std(axis=0)
@@ -95,7 +106,9 @@ def _check_quiet(log: ImuLog, lo: int, hi: int, settings: StaticSettings, what: 
     if not lo_g <= g <= hi_g:
         raise CalibrationError(
             f"{what}: mean specific force is {g:.3f} m/s^2, not gravity ({lo_g}-{hi_g}); "
-            "are the accelerometer units right (--accel-units m/s2|g)? Or " + HOW_TO_GIVE
+            + _accel_units_hint(log)
+            + " Or "
+            + HOW_TO_GIVE
         )
     if np.any(gyro_std > settings.max_gyro_std_radps):
         raise CalibrationError(
