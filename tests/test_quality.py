@@ -109,3 +109,20 @@ def test_every_reader_checks(tmp_path: Path) -> None:
         back = read(path)
     assert abs(back.gyro_b_radps[250, 0]) < 0.1
     assert any("spike" in w for w in back.meta["warnings"])
+
+
+def test_sparse_spike_search_matches_the_dense_reference() -> None:
+    from imunav.quality import QualitySettings, _repair_spikes, _repair_spikes_dense
+
+    rng = np.random.default_rng(9)
+    for trial in range(20):
+        x = np.cumsum(rng.normal(0, 3.0, (3000, 3)), axis=0)  # a rough walk: many steps near the floor
+        k = rng.integers(0, 3000, 8)
+        x[k, rng.integers(0, 3, 8)] += rng.choice([-1, 1], 8) * rng.uniform(5, 60, 8)
+        a, b = _repair_spikes(x, 10.0, QualitySettings()), _repair_spikes_dense(x, 10.0, QualitySettings())
+        assert (a is None) == (b is None), trial
+        if a is not None and b is not None:
+            order_a, order_b = np.lexsort((a[2], a[1])), np.lexsort((b[2], b[1]))
+            np.testing.assert_array_equal(a[1][order_a], b[1][order_b])
+            np.testing.assert_array_equal(a[2][order_a], b[2][order_b])
+            np.testing.assert_array_equal(a[0], b[0])

@@ -117,6 +117,8 @@ def check_quality(
         return f"{source}: {name_row(k)} (t={t_s[k]:.6f} s), column {names[1 + c]!r}"
 
     for j, arr in enumerate(table):
+        if arr.size == 0 or (float(arr.max()) <= limits[j] and float(arr.min()) >= -limits[j]):
+            continue  # two reductions, no temporary: the common case
         over = np.abs(arr) > limits[j]
         if over.any():
             k, c = (int(i) for i in np.argwhere(over)[0])
@@ -162,6 +164,30 @@ def _repair_spikes(
 ) -> tuple[FloatArray, NDArray[np.intp], NDArray[np.intp]] | None:
     if arr.shape[0] < 3:
         return None
+    # a spike jumps by more than floor / 2 from one of its neighbours: look only there
+    step = np.abs(np.diff(arr, axis=0)) > 0.5 * floor
+    if not step.any():
+        return None
+    near = np.unique(np.clip(np.flatnonzero(step.any(axis=1)), 1, arr.shape[0] - 2))
+    cand = np.unique(np.concatenate([near, np.clip(near + 1, 1, arr.shape[0] - 2)]))
+    mid = 0.5 * (arr[cand - 1] + arr[cand + 1])
+    jump = np.abs(arr[cand] - mid)
+    spread = np.abs(arr[cand + 1] - arr[cand - 1])
+    spike = (jump > floor) & (jump > s.spike_ratio * spread)
+    if not spike.any():
+        return None
+    rows, cols = np.nonzero(spike)
+    new = arr.copy()
+    new[cand[rows], cols] = mid[rows, cols]
+    return new, cand[rows], cols
+
+
+def _repair_spikes_dense(
+    arr: FloatArray, floor: float, s: QualitySettings
+) -> tuple[FloatArray, NDArray[np.intp], NDArray[np.intp]] | None:
+    """The same test on every sample (the reference the sparse version is tested against)."""
+    if arr.shape[0] < 3:
+        return None
     mid = 0.5 * (arr[:-2] + arr[2:])
     jump = np.abs(arr[1:-1] - mid)
     spread = np.abs(arr[2:] - arr[:-2])
@@ -205,8 +231,12 @@ def _check_frozen(
     if n < s.frozen_min_samples + 1:
         return
     step = np.diff(arr, axis=0) != 0  # (n-1, 3): changed at this step
+    h = s.frozen_min_samples - 2
     for c in range(3):
-        starts, lengths = _runs(~step[:, c])
+        still = ~step[:, c]
+        if h > 0 and not np.any(still[:-h] & still[h:]):
+            continue  # no two unchanged steps h apart: no run of frozen_min_samples - 1 unchanged steps
+        starts, lengths = _runs(still)
         long = np.flatnonzero(lengths >= s.frozen_min_samples - 1)
         for r in long.tolist():
             a, m = int(starts[r]), int(lengths[r])
