@@ -187,3 +187,23 @@ def test_formatter_chunks_and_flags() -> None:
     back = np.array([[float(x) for x in line.split(",")] for line in lines])
     np.testing.assert_array_equal(back[:, :3], table)
     np.testing.assert_array_equal(back[:, 3], flags)
+
+
+def test_closed_form_quaternion_matches_frames() -> None:
+    from imunav.writers import euler_zyx_to_quat_wxyz
+
+    rng = np.random.default_rng(7)
+    euler = np.column_stack(
+        [rng.uniform(-np.pi, np.pi, 5000), rng.uniform(-1.5, 1.5, 5000), rng.uniform(-np.pi, np.pi, 5000)]
+    )
+    # same sign convention as scipy's (no canonical flip); 4 ulp of 1 covers the different operation order
+    np.testing.assert_allclose(euler_zyx_to_quat_wxyz(euler), euler_to_quat_wxyz(euler), rtol=0, atol=1e-15)
+
+
+def test_formatter_next_to_powers_of_ten() -> None:
+    """log10 rounds up just below a power of ten; the digits must still be 17 significant ones."""
+    edges = [10.0**j for j in range(-25, 17)]
+    values = np.array([v for e in edges for v in (np.nextafter(e, 0), e, np.nextafter(e, np.inf))])
+    values = np.concatenate([values, -values])
+    back = [float(x) for x in _text(values.reshape(-1, 1)).splitlines()]
+    np.testing.assert_array_equal(back, values)

@@ -64,6 +64,12 @@ def _digits(x: float, pow10: NDArray[np.float64]) -> tuple[np.int64, int]:
         d = np.int64(dh) + np.int64(adj)
         r -= adj
         if p == 17:
+            if d < np.int64(10**16) and k < 44:  # log10 rounded e up (x just below a power of ten)
+                hi, lo, _exact = _scaled(x, k + 1, pow10)
+                dh = float(np.rint(hi))
+                r = (hi - dh) + lo
+                d = np.int64(dh) + np.int64(float(np.rint(r)))
+                return d, k + 1
             return d, k
         bound = 0.5 * ulp * pow10[k] if k <= 22 else 0.5 * ulp * pow10[22] * pow10[k - 22]
         if abs(r) < bound * (1.0 - 1e-6):
@@ -145,17 +151,17 @@ def _put_float(out: NDArray[np.uint8], pos: int, x: float, pow10: NDArray[np.flo
             out[pos] = 48
             pos += 1
         return _put_int(out, pos, np.int64(e))
-    if n > k:  # iii.fff
-        whole = d // np.int64(10**k)
-        pos = _put_int(out, pos, whole)
-        out[pos] = 46
-        pos += 1
-        frac_start = pos
-        rest = d - whole * np.int64(10**k)
-        for i in range(k - 1, -1, -1):
-            out[frac_start + i] = 48 + rest % 10
-            rest //= 10
-        return frac_start + k
+    if n > k:  # iii.fff: the n digits from the right, the point k digits from the end
+        end = pos + n  # index of the last digit once the point is in
+        point = end - k
+        for i in range(end, point, -1):
+            out[i] = 48 + d % 10
+            d //= 10
+        out[point] = 46
+        for i in range(point - 1, pos - 1, -1):
+            out[i] = 48 + d % 10
+            d //= 10
+        return end + 1
     out[pos] = 48  # 0.000ddd
     out[pos + 1] = 46
     pos += 2
