@@ -41,41 +41,48 @@ def _scaled(x: float, k: int, pow10: NDArray[np.float64]) -> tuple[float, float,
 
 @kernel(inline="always")
 def _digits(x: float, pow10: NDArray[np.float64]) -> tuple[np.int64, int]:
-    """(D, k) with x == D / 10**k after parsing, fewest of 15-17 digits; k = -999 if not placeable."""
+    """(D, k) with x == D / 10**k after parsing, fewest of 15-17 digits; k = -999 if not placeable.
+
+    One exact product gives the correctly rounded 17 digits ``D17`` and the residual ``r17``; the
+    16- and 15-digit candidates and their residuals follow from them by integer steps
+    (``x * 10**(k-1) = (D17 + r17) / 10``), each kept only if it provably reads back to ``x``.
+    """
     e = math.floor(math.log10(x))
     m, ex = math.frexp(x)
     ulp = math.ldexp(1.0, ex - 53)
     if m == 0.5:
         ulp *= 0.5  # a power of two: the next double below is half as far (take the narrower side)
-    best_d = np.int64(0)
-    best_k = -999
-    for p in (16, 15, 17):  # most doubles need 16-17 digits: try 16, then shorter or longer
-        if p == 15 and best_k == -999:
-            continue  # 16 digits did not round-trip, 15 will not either
-        if p == 17 and best_k != -999:
-            break
-        k = p - 1 - e
-        if k < 0 or k > 44:
-            return np.int64(0), -999
+    k = 16 - e
+    if k < 0 or k > 44:
+        return np.int64(0), -999
+    hi, lo, _exact = _scaled(x, k, pow10)
+    dh = float(np.rint(hi))
+    r = (hi - dh) + lo
+    adj = float(np.rint(r))  # |lo| reaches a few units once hi > 2**53
+    d = np.int64(dh) + np.int64(adj)
+    r -= adj
+    if d < np.int64(10**16) and k < 44:  # log10 rounded e up (x just below a power of ten)
+        k += 1
         hi, lo, _exact = _scaled(x, k, pow10)
         dh = float(np.rint(hi))
         r = (hi - dh) + lo
-        adj = float(np.rint(r))  # |lo| reaches a few units once hi > 2**53
+        adj = float(np.rint(r))
         d = np.int64(dh) + np.int64(adj)
         r -= adj
-        if p == 17:
-            if d < np.int64(10**16) and k < 44:  # log10 rounded e up (x just below a power of ten)
-                hi, lo, _exact = _scaled(x, k + 1, pow10)
-                dh = float(np.rint(hi))
-                r = (hi - dh) + lo
-                d = np.int64(dh) + np.int64(float(np.rint(r)))
-                return d, k + 1
-            return d, k
-        bound = 0.5 * ulp * pow10[k] if k <= 22 else 0.5 * ulp * pow10[22] * pow10[k - 22]
-        if abs(r) < bound * (1.0 - 1e-6):
-            best_d, best_k = d, k
-        elif p == 15:
+    best_d, best_k = d, k
+    scale = 0.5 * ulp * (pow10[k] if k <= 22 else pow10[22] * pow10[k - 22])
+    for _ in range(2):  # 16, then 15 digits
+        q = d // 10
+        rem = d - 10 * q
+        if rem >= 5:
+            q += 1
+            rem -= 10
+        r = (float(rem) + r) / 10.0  # x * 10**(k-1) - q
+        scale /= 10.0
+        if not abs(r) < scale * (1.0 - 1e-6):
             break
+        d, k = q, k - 1
+        best_d, best_k = d, k
     return best_d, best_k
 
 
@@ -119,7 +126,10 @@ def _put_float(out: NDArray[np.uint8], pos: int, x: float, pow10: NDArray[np.flo
     d, k = _digits(a, pow10)
     if k == -999:
         return -1
-    while d % 10 == 0 and k > 0:
+    while k >= 8 and d % 100_000_000 == 0:
+        d //= 100_000_000
+        k -= 8
+    while k > 0 and d % 10 == 0:
         d //= 10
         k -= 1
     if x < 0:
