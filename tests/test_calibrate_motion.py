@@ -72,3 +72,13 @@ def test_gravity_hint_does_not_contradict_the_header(origin: str, expected: str,
         calibrate(scaled)
     assert expected in str(info.value)
     assert absent not in str(info.value)
+
+
+def test_seconds_read_as_milliseconds_is_named_as_a_time_unit_mistake() -> None:
+    """Issue 11.9: 'log too short to calibrate' alone hid the cause (a 1000x time scale)."""
+    log = static_log(18.5)
+    squeezed = ImuLog(log.t_s / 1000.0, log.gyro_b_radps, log.accel_b_mps2, {})
+    with pytest.raises(
+        CalibrationError, match=r"log too short .*1e\+05 Hz is faster than any IMU: is the time unit"
+    ):
+        calibrate(squeezed)

@@ -168,9 +168,15 @@ def find_static_period(log: ImuLog, settings: StaticSettings = StaticSettings())
     t = log.t_s
     n_min = int(np.searchsorted(t, t[0] + settings.min_duration_s))
     if n_min >= t.size or log.duration_s <= settings.min_duration_s:
+        rate = log.rate_hz
+        unit = (
+            f"; {t.size} samples at a median {rate:.3g} Hz is faster than any IMU: is the time unit right?"
+            if rate > 20_000.0
+            else ""
+        )
         raise CalibrationError(
             f"log too short to calibrate: {log.duration_s:.3g} s ({t.size} samples); need more than "
-            f"{settings.min_duration_s:g} s at rest at the start"
+            f"{settings.min_duration_s:g} s at rest at the start{unit}"
         )
     if n_min < 10:
         raise CalibrationError(
