@@ -270,3 +270,28 @@ def test_rate_and_on_duplicate_flags(tmp_path: Path) -> None:
     ok = run("run", path, "--on-duplicate", "mean")
     assert ok.returncode == 0, ok.stderr
     assert "kept the mean" in ok.stderr
+
+
+def _with_value(tmp_path: Path, line: int, column: int, value: str) -> Path:
+    lines = SAMPLE.read_text().splitlines()
+    fields = lines[line - 1].split(",")
+    fields[column] = value
+    lines[line - 1] = ",".join(fields)
+    path = tmp_path / "bad_value.csv"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_absurd_accelerometer_value_is_refused_with_its_line(tmp_path: Path) -> None:
+    """Issue 11.5: one 1e308 gave exit 0 and a final position of ~1e307 m."""
+    proc = run("run", _with_value(tmp_path, 1002, 4, "1e308"))
+    assert_one_line_error(proc, "line 1002", "a_RS_S_x", "1e+308", "beyond any IMU's range")
+
+
+def test_gyro_spike_is_repaired_and_said(tmp_path: Path) -> None:
+    """Issue 11.5: a gyro spike ended in 'pos_w_m has a non-finite value' blaming the units."""
+    proc = run("run", _with_value(tmp_path, 1002, 1, "25.0"), "-o", tmp_path / "t.tum")
+    assert proc.returncode == 0, proc.stderr
+    assert "repaired 1 spike(s) in the gyro" in proc.stderr
+    assert "line 1002" in proc.stderr
+    assert np.isfinite(np.loadtxt(tmp_path / "t.tum")).all()
