@@ -1,21 +1,24 @@
 """Writers: trajectories (TUM, csv), JSON summaries, and EuRoC IMU / TUM truth files for the simulator.
 
-Floats are written with ``repr`` (the shortest text that reads back to the same double), so every
-file reads back bit-for-bit, except EuRoC stamps, which are integer ns by the format.
+Floats are written with the fewest of 15-17 significant digits that read back to the same double
+(:mod:`imunav._floattext`, numba; ``repr``'s length to within 0.1 %), so every file reads back
+bit-for-bit, except EuRoC stamps, which are integer ns by the format. Trajectories are written in
+chunks of 65536 rows: memory stays bounded and 10^7 poses take seconds (bench/writers.py).
 """
 
 from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, Final
 
 import numpy as np
 from numpy.typing import NDArray
 
-from imunav.frames import euler_to_quat_wxyz
+from imunav._floattext import format_rows
+from imunav.errors import SettingsError
 from imunav.readers.euroc import IMU_HEADER
 from imunav.records import GroundTruth, ImuLog, Trajectory
 
@@ -49,8 +52,8 @@ def write(traj: Trajectory, path: str | Path) -> Path:
 
     Raises
     ------
-    ValueError
-        For another suffix.
+    SettingsError
+        For another suffix (a ``ValueError`` too).
     """
     p = Path(path)
     suffix = p.suffix.lower()
@@ -58,9 +61,16 @@ def write(traj: Trajectory, path: str | Path) -> Path:
         return write_tum(traj, p)
     if suffix == ".csv":
         return write_csv(traj, p)
-    raise ValueError(
-        f"cannot write a trajectory to {p}: use a .tum, .txt (TUM) or .csv suffix, got {suffix!r}"
-    )
+    raise SettingsError(trajectory_suffix_message(p))
+
+
+TRAJECTORY_SUFFIXES: Final = (".tum", ".txt", ".csv")
+
+
+def trajectory_suffix_message(p: Path) -> str:
+    """Why ``p`` cannot take a trajectory (its suffix), in one line."""
+    got = repr(p.suffix) if p.suffix else "no suffix"
+    return f"cannot write a trajectory to {p}: use a .tum, .txt (TUM) or .csv suffix, got {got}"
 
 
 def write_tum(traj: Trajectory, path: str | Path) -> Path:
@@ -68,19 +78,42 @@ def write_tum(traj: Trajectory, path: str | Path) -> Path:
 
     No header line, so ``evo_traj tum`` and ``evo_ape tum`` read it unchanged.
     """
-    quat = euler_to_quat_wxyz(traj.euler_rad)
-    table = np.column_stack([traj.t_s, traj.pos_w_m, quat[:, 1:4], quat[:, 0]])
-    return _write_table(Path(path), table, " ", header=None)
+
+    def rows(sl: slice) -> tuple[NDArray[np.float64], None]:
+        quat = euler_zyx_to_quat_wxyz(traj.euler_rad[sl])
+        return np.column_stack([traj.t_s[sl], traj.pos_w_m[sl], quat[:, 1:4], quat[:, 0]]), None
+
+    return _stream(Path(path), len(traj), rows, " ", header=None)
+
+
+def euler_zyx_to_quat_wxyz(euler_rad: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(n, 4) unit quaternions (w, x, y, z) of ``rot_wb = Rz(yaw) Ry(pitch) Rx(roll)``, closed form.
+
+    The same rotation as :func:`imunav.frames.euler_to_quat_wxyz` (same sign, within 1 ulp; tested)
+    at ~10x its speed (that one goes through scipy's Rotation): ``q = qz(yaw) * qy(pitch) * qx(roll)``.
+    """
+    half = 0.5 * np.asarray(euler_rad, dtype=np.float64)
+    c, s = np.cos(half), np.sin(half)
+    cr, cp, cy = c[:, 0], c[:, 1], c[:, 2]
+    sr, sp, sy = s[:, 0], s[:, 1], s[:, 2]
+    return np.column_stack(
+        [
+            cr * cp * cy + sr * sp * sy,
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+        ]
+    )
 
 
 def write_csv(traj: Trajectory, path: str | Path) -> Path:
     """CSV ``t_s,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,roll_rad,pitch_rad,yaw_rad,stationary`` (stationary 0/1)."""
-    p = Path(path)
-    table = np.column_stack([traj.t_s, traj.pos_w_m, traj.vel_w_mps, traj.euler_rad])
-    flags = traj.stationary.astype(np.int64).tolist()
-    lines = [",".join(map(repr, row)) + f",{flag}" for row, flag in zip(table.tolist(), flags, strict=True)]
-    p.write_text(CSV_HEADER + "\n" + "\n".join(lines) + ("\n" if lines else ""), encoding="utf-8")
-    return p
+
+    def rows(sl: slice) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+        table = np.column_stack([traj.t_s[sl], traj.pos_w_m[sl], traj.vel_w_mps[sl], traj.euler_rad[sl]])
+        return table, traj.stationary[sl].astype(np.int64)
+
+    return _stream(Path(path), len(traj), rows, ",", header=CSV_HEADER)
 
 
 def write_euroc_imu(log: ImuLog, path: str | Path) -> Path:
@@ -148,7 +181,7 @@ def write_ros2_bag(
 def write_tum_truth(truth: GroundTruth, path: str | Path) -> Path:
     """Ground truth as TUM ``t x y z qx qy qz qw`` (needs ``quat_wxyz``)."""
     if truth.quat_wxyz is None:
-        raise ValueError("a TUM file needs attitude: this GroundTruth has no quat_wxyz")
+        raise SettingsError("a TUM file needs attitude: this GroundTruth has no quat_wxyz")
     q = truth.quat_wxyz
     table = np.column_stack([truth.t_s, truth.pos_w_m, q[:, 1:4], q[:, 0]])
     return _write_table(Path(path), table, " ", header=None)
@@ -195,8 +228,23 @@ def _seconds_to_ns(t_s: NDArray[np.float64]) -> NDArray[np.int64]:
     return whole.astype(np.int64) * 1_000_000_000 + np.rint((t_s - whole) * 1e9).astype(np.int64)
 
 
-def _write_table(p: Path, table: NDArray[np.float64], sep: str, header: str | None) -> Path:
-    lines = [sep.join(map(repr, row)) for row in table.tolist()]
-    text = ("" if header is None else header + "\n") + "\n".join(lines) + ("\n" if lines else "")
-    p.write_text(text, encoding="utf-8")
+#: Rows built and formatted at a time: ~10 MB of arrays and text, whatever the trajectory's length.
+CHUNK_ROWS: Final = 1 << 16
+
+Rows = Callable[[slice], tuple[NDArray[np.float64], NDArray[np.int64] | None]]
+
+
+def _stream(p: Path, n: int, rows: Rows, sep: str, header: str | None) -> Path:
+    """Write ``n`` rows made by ``rows(slice)`` (a float table and an optional int flag column) to ``p``."""
+    with p.open("wb") as fh:
+        if header is not None:
+            fh.write(header.encode() + b"\n")
+        for a in range(0, n, CHUNK_ROWS):
+            table, flags = rows(slice(a, a + CHUNK_ROWS))
+            for text in format_rows(table, sep, flags, chunk_rows=CHUNK_ROWS):
+                fh.write(text)
     return p
+
+
+def _write_table(p: Path, table: NDArray[np.float64], sep: str, header: str | None) -> Path:
+    return _stream(p, table.shape[0], lambda sl: (table[sl], None), sep, header)

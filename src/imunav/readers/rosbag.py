@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 
 from imunav.errors import ReaderError
 from imunav.readers.common import build_imu_log, row_namer, warn
-from imunav.readers.sqlitebag import read_direct
+from imunav.readers.sqlitebag import copy_with_wal_applied, pending_wal, read_direct
 from imunav.records import ImuLog
 
 IMU_TYPE: Final = "sensor_msgs/msg/Imu"
@@ -41,6 +41,8 @@ class Decoded:
         self.gyro = np.zeros((n, 3), dtype=np.float64)
         self.accel = np.zeros((n, 3), dtype=np.float64)
         self.frame_ids: set[str] = set()
+        #: element 0 of angular_velocity_covariance and linear_acceleration_covariance (-1: no data)
+        self.cov0 = np.zeros((n, 2), dtype=np.float64)
 
     @classmethod
     def of(
@@ -49,10 +51,11 @@ class Decoded:
         gyro: NDArray[np.float64],
         accel: NDArray[np.float64],
         frames: set[str],
+        cov0: NDArray[np.float64],
     ) -> Decoded:
         """Wrap arrays decoded elsewhere (the direct sqlite3 path)."""
         out = cls(0)
-        out.stamp_ns, out.gyro, out.accel, out.frame_ids = stamp_ns, gyro, accel, frames
+        out.stamp_ns, out.gyro, out.accel, out.frame_ids, out.cov0 = stamp_ns, gyro, accel, frames, cov0
         return out
 
 
@@ -66,9 +69,9 @@ def _layout(ros2: bool, strlen: int) -> tuple[np.dtype[Any], int]:
     pos = 16 + strlen
     if ros2:
         pos += -(pos - 4) % 8
-    names = ["enc", "sec", "nsec", "slen", "gyro", "accel"]
-    formats: list[Any] = ["V4", "<i4" if ros2 else "<u4", "<u4", "<u4", ("<f8", 3), ("<f8", 3)]
-    offsets = [0, 4, 8, 12, pos + 8 * 13, pos + 8 * 25]
+    names = ["enc", "sec", "nsec", "slen", "gyro", "accel", "gcov0", "acov0"]
+    formats: list[Any] = ["V4", "<i4" if ros2 else "<u4", "<u4", "<u4", ("<f8", 3), ("<f8", 3), "<f8", "<f8"]
+    offsets = [0, 4, 8, 12, pos + 8 * 13, pos + 8 * 25, pos + 8 * 16, pos + 8 * 28]
     if strlen:
         names.append("frame")
         formats.append(f"S{strlen}")  # "S" drops the trailing NUL of the CDR string
@@ -101,6 +104,8 @@ def decode_fast(raws: list[bytes], *, ros2: bool) -> Decoded | None:
         out.stamp_ns[idx] = sec * 1_000_000_000 + arr["nsec"].astype(np.int64)
         out.gyro[idx] = arr["gyro"]
         out.accel[idx] = arr["accel"]
+        out.cov0[idx, 0] = arr["gcov0"]
+        out.cov0[idx, 1] = arr["acov0"]
         names = np.unique(arr["frame"]).tolist() if strlen else [b""]
         out.frame_ids.update(name.decode("utf-8", "replace") for name in names)
     return out
@@ -116,12 +121,18 @@ def decode_slow(deserialize: Any, raws: list[bytes]) -> Decoded:
         w, a = msg.angular_velocity, msg.linear_acceleration
         out.gyro[k] = (w.x, w.y, w.z)
         out.accel[k] = (a.x, a.y, a.z)
+        out.cov0[k] = (msg.angular_velocity_covariance[0], msg.linear_acceleration_covariance[0])
         out.frame_ids.add(str(msg.header.frame_id))
     return out
 
 
 def read_rosbag(
-    path: str | Path, *, topic: str | None = None, fast: bool = True, direct: bool = True
+    path: str | Path,
+    *,
+    topic: str | None = None,
+    fast: bool = True,
+    direct: bool = True,
+    on_duplicate: str = "error",
 ) -> ImuLog:
     """Read the ``sensor_msgs/Imu`` messages of one topic of a ROS 1 or ROS 2 bag.
 
@@ -136,6 +147,8 @@ def read_rosbag(
     direct : bool
         With ``fast``, read a plain ROS 2 sqlite3 bag straight from its file
         (:mod:`imunav.readers.sqlitebag`; False: through rosbags' message iterator).
+    on_duplicate : {"error", "first", "mean"}
+        Repeated time stamps with different readings (see :func:`imunav.readers.read`).
 
     Returns
     -------
@@ -154,10 +167,14 @@ def read_rosbag(
     from rosbags.typesys import Stores, get_typestore
 
     source = Path(path)
+    if pending := pending_wal(source):
+        return _read_with_wal(
+            source, pending, topic=topic, fast=fast, direct=direct, on_duplicate=on_duplicate
+        )
     found = read_direct(source, topic, imu_type=IMU_TYPE, choose=_choose_topic) if fast and direct else None
     if found is not None:
-        got = Decoded.of(found.stamp_ns, found.gyro, found.accel, found.frame_ids)
-        return _build(source, found.topic, got, found.record_ns, True, "sqlite-direct")
+        got = Decoded.of(found.stamp_ns, found.gyro, found.accel, found.frame_ids, found.cov0)
+        return _build(source, found.topic, got, found.record_ns, True, "sqlite-direct", on_duplicate)
     try:
         with AnyReader([source], default_typestore=get_typestore(Stores.LATEST)) as reader:
             topics = {name: info.msgtype for name, info in reader.topics.items()}
@@ -181,13 +198,50 @@ def read_rosbag(
         raise ReaderError(
             f"{source}: cannot read the bag, it may be truncated or corrupt ({_short(err)})"
         ) from err
-    return _build(source, topic, decoded, np.asarray(rec, dtype=np.int64), ros2, decoder)
+    return _build(source, topic, decoded, np.asarray(rec, dtype=np.int64), ros2, decoder, on_duplicate)
+
+
+def _read_with_wal(
+    source: Path, pending: list[Path], *, topic: str | None, fast: bool, direct: bool, on_duplicate: str
+) -> ImuLog:
+    """Read a bag whose last messages are still in a ``-wal`` file, from a temporary copy with it applied."""
+    import sqlite3
+    import tempfile
+
+    names = ", ".join(f"{p.name}-wal" for p in pending)
+    with tempfile.TemporaryDirectory(prefix="imunav-wal-") as tmp:
+        try:
+            copy = copy_with_wal_applied(source, Path(tmp))
+        except (OSError, sqlite3.Error) as err:
+            raise ReaderError(
+                f"{source}: its last messages are in {names} (a recording not closed cleanly), and applying "
+                f"that write-ahead log to a temporary copy failed ({_short(err)}); "
+                "free space in the temp folder or checkpoint a copy with sqlite3"
+            ) from err
+        try:
+            log = read_rosbag(copy, topic=topic, fast=fast, direct=direct, on_duplicate=on_duplicate)
+        except ReaderError as err:
+            raise ReaderError(str(err).replace(str(copy), str(source))) from err
+        inner = [w.replace(str(copy), str(source)) for w in log.meta.get("warnings", [])]
+    note = (
+        f"{source}: read the messages still in {names} (a recording not closed cleanly) "
+        "by applying that write-ahead log to a temporary copy; the input was not changed"
+    )
+    warn(note, [])
+    return log.with_meta(source=str(source), wal_applied=[str(p) for p in pending], warnings=[note, *inner])
 
 
 def _build(
-    source: Path, topic: str, decoded: Decoded, record_ns: NDArray[np.int64], ros2: bool, decoder: str
+    source: Path,
+    topic: str,
+    decoded: Decoded,
+    record_ns: NDArray[np.int64],
+    ros2: bool,
+    decoder: str,
+    on_duplicate: str = "error",
 ) -> ImuLog:
     """Header stamps (or record times when every header stamp is zero) -> the checked ImuLog."""
+    _check_rep145(source, topic, decoded.cov0)
     notes: list[str] = []
     stamp_ns = decoded.stamp_ns
     time_source = "header"
@@ -217,7 +271,26 @@ def _build(
         names=_FIELDS,
         name_row=row_namer(None, "message"),
         notes=notes,
+        on_duplicate=on_duplicate,
     )
+
+
+def _check_rep145(source: Path, topic: str, cov0: NDArray[np.float64]) -> None:
+    """Refuse messages that say they carry no gyro or no accelerometer data (REP 145: covariance[0] = -1).
+
+    Such a message holds zeros in that vector; navigating them would integrate zeros as if measured.
+    """
+    for j, (field, what) in enumerate(
+        (("angular_velocity_covariance", "gyro"), ("linear_acceleration_covariance", "accelerometer"))
+    ):
+        none = np.flatnonzero(cov0[:, j] == -1.0)
+        if none.size:
+            raise ReaderError(
+                f"{source}: {topic}: message {int(none[0]) + 1} has {field}[0] = -1, which by REP 145 "
+                f"means it carries no {what} data ({none.size} of {cov0.shape[0]} messages); "
+                "imunav needs both the gyro and the accelerometer in every message "
+                "(a driver publishing them on separate topics must be merged first)"
+            )
 
 
 def _ns_to_s(stamp_ns: NDArray[np.int64]) -> NDArray[np.float64]:

@@ -98,6 +98,7 @@ def _read_imu(  # noqa: PLR0911 - one return per way a page can be unexpected
     record_ns: NDArray[np.int64],
     gyro: NDArray[np.uint64],
     accel: NDArray[np.uint64],
+    cov0: NDArray[np.uint64],
 ) -> tuple[int, int, int]:
     """Imu messages of ``topic_id`` in the table B-tree at page ``root``: (rows, reason, first offset).
 
@@ -105,7 +106,8 @@ def _read_imu(  # noqa: PLR0911 - one return per way a page can be unexpected
     data); each ``data`` blob of the topic must be a little-endian CDR ``sensor_msgs/Imu`` of one
     fixed layout (the first message's frame_id length, the same frame_id bytes in every message).
     Header stamps go to ``stamp_ns``, record stamps to ``record_ns``, and the raw float64 bits of
-    angular_velocity and linear_acceleration to the (n, 3) ``gyro`` / ``accel`` (uint64 views).
+    angular_velocity and linear_acceleration to the (n, 3) ``gyro`` / ``accel`` (uint64 views), and
+    element 0 of their covariances to the (n, 2) ``cov0`` (-1 there: no such data, REP 145).
     Every offset is checked against its page, so a damaged file gives a reason, never a bad read.
     Reasons (0 = read): 1 page number out of the file, 2 not a table B-tree page, 3 cell outside
     its page, 4 payload on overflow pages, 5 record not (NULL, int, int, blob), 6 more rows than
@@ -220,6 +222,8 @@ def _read_imu(  # noqa: PLR0911 - one return per way a page can be unexpected
             for c in range(3):
                 gyro[n, c] = _le(buf, p + gyro_at + 8 * c, 8)
                 accel[n, c] = _le(buf, p + accel_at + 8 * c, 8)
+            cov0[n, 0] = _le(buf, p + gyro_at + 24, 8)
+            cov0[n, 1] = _le(buf, p + accel_at + 24, 8)
             n += 1
         sp -= 1
     return n, 0, first
@@ -238,6 +242,7 @@ class Direct(NamedTuple):
     gyro: NDArray[np.float64]
     accel: NDArray[np.float64]
     frame_ids: set[str]
+    cov0: NDArray[np.float64]
 
 
 Chooser = Callable[[Path, dict[str, str | None], str | None], str]
@@ -281,11 +286,61 @@ def storage_files(source: Path) -> tuple[list[Path], dict[str, str | None]] | No
     return [source], {r[0]: r[1] for r in rows}
 
 
+def pending_wal(source: Path) -> list[Path]:
+    """The ``.db3`` files of a ROS 2 bag (folder or file) that have a non-empty ``-wal`` file beside them.
+
+    A recording that was not closed cleanly (killed recorder, power loss, still running) keeps its
+    last messages in ``NAME.db3-wal``; both rosbags and the direct walker open the database
+    immutable and would not see them.
+    """
+    dbs = sorted(source.glob("*.db3")) if source.is_dir() else [source] if source.suffix == ".db3" else []
+    out = []
+    for db in dbs:
+        wal = db.with_name(db.name + "-wal")
+        if wal.is_file() and wal.stat().st_size > 0:
+            out.append(db)
+    return out
+
+
+def copy_with_wal_applied(source: Path, into: Path) -> Path:
+    """A copy of the bag in folder ``into`` with every pending ``-wal`` checkpointed into its ``.db3``.
+
+    The input is never written: the ``.db3`` and its ``-wal`` are copied, and SQLite itself replays
+    the log into the copy (``PRAGMA wal_checkpoint(TRUNCATE)``). Returns the path to read instead
+    of ``source`` (a folder or a ``.db3`` file, as ``source``).
+    """
+    import shutil
+
+    if source.is_dir():
+        target = into / source.name
+        target.mkdir()
+        for f in source.iterdir():
+            if f.is_file() and not f.name.endswith("-shm"):
+                shutil.copy2(f, target / f.name)
+    else:
+        target = into / source.name
+        shutil.copy2(source, target)
+        wal = source.with_name(source.name + "-wal")
+        shutil.copy2(wal, target.with_name(target.name + "-wal"))
+    for db in pending_wal(target):
+        con = sqlite3.connect(db)
+        try:
+            busy, _log, _done = con.execute("PRAGMA wal_checkpoint(TRUNCATE)").fetchone()
+            con.execute("PRAGMA journal_mode=DELETE")
+        finally:
+            con.close()
+        if busy:
+            raise ReaderError(f"{source}: cannot apply the pending write-ahead log of {db.name}")
+    return target
+
+
 def _connect(path: Path) -> sqlite3.Connection:
     return sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro&immutable=1", uri=True)
 
 
-Rows = tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], NDArray[np.float64], str]
+Rows = tuple[
+    NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], NDArray[np.float64], str, NDArray[np.float64]
+]
 
 
 def _file_rows(path: Path, topic: str, imu_type: str) -> Rows | None:
@@ -336,9 +391,10 @@ def _file_rows(path: Path, topic: str, imu_type: str) -> Rows | None:
     record = np.empty(count, dtype=np.int64)
     gyro = np.empty((count, 3), dtype=np.float64)
     accel = np.empty((count, 3), dtype=np.float64)
+    cov0 = np.empty((count, 2), dtype=np.float64)
     n, reason, first = _read_imu(
         buf, page_size, usable, int(tables["messages"]), int(ids[0]), stamp, record,
-        gyro.view(np.uint64), accel.view(np.uint64),
+        gyro.view(np.uint64), accel.view(np.uint64), cov0.view(np.uint64),
     )  # fmt: skip
     if reason:
         raise _Unsupported
@@ -347,11 +403,11 @@ def _file_rows(path: Path, topic: str, imu_type: str) -> Rows | None:
     flen = int.from_bytes(bytes(buf[first + 12 : first + 16]), "little")
     frame = bytes(buf[first + 16 : first + 16 + flen]).rstrip(b"\x00").decode("utf-8", "replace")
     del buf
-    stamp, record, gyro, accel = stamp[:n], record[:n], gyro[:n], accel[:n]
+    stamp, record, gyro, accel, cov0 = stamp[:n], record[:n], gyro[:n], accel[:n], cov0[:n]
     if n > 1 and np.any(record[1:] < record[:-1]):
         order = np.argsort(record, kind="stable")  # the timestamp index: ties in rowid order
-        stamp, record, gyro, accel = stamp[order], record[order], gyro[order], accel[order]
-    return stamp, record, gyro, accel, frame
+        stamp, record, gyro, accel, cov0 = stamp[order], record[order], gyro[order], accel[order], cov0[order]
+    return stamp, record, gyro, accel, frame, cov0
 
 
 def read_direct(source: Path, topic: str | None, *, imu_type: str, choose: Chooser) -> Direct | None:
@@ -374,10 +430,11 @@ def read_direct(source: Path, topic: str | None, *, imu_type: str, choose: Choos
     if not parts:
         return None
     if len(parts) == 1:
-        stamp, record, gyro, accel, _ = parts[0]
+        stamp, record, gyro, accel, _, cov0 = parts[0]
     else:
         stamp = np.concatenate([p[0] for p in parts])
         record = np.concatenate([p[1] for p in parts])
         gyro = np.concatenate([p[2] for p in parts])
         accel = np.concatenate([p[3] for p in parts])
-    return Direct(topic, stamp, record, gyro, accel, {p[4] for p in parts})
+        cov0 = np.concatenate([p[5] for p in parts])
+    return Direct(topic, stamp, record, gyro, accel, {p[4] for p in parts}, cov0)
