@@ -33,6 +33,7 @@ def _add_input_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--accel-units", choices=("m/s2", "g"), help="unit of the accelerometer columns")
     g.add_argument("--topic", help="ROS bag: the sensor_msgs/Imu topic (needed when there are several)")
     g.add_argument("--multi-id", type=int, help="PX4 ULog: the sensor_combined instance")
+    g.add_argument("--imu-id", type=int, help="MAVLink .tlog: which IMU (default the lowest id in the log)")
 
 
 def _read(args: argparse.Namespace, path: str | Path | None = None) -> Any:
@@ -45,6 +46,7 @@ def _read(args: argparse.Namespace, path: str | Path | None = None) -> Any:
         accel_units=args.accel_units,
         topic=args.topic,
         multi_id=args.multi_id,
+        imu_id=getattr(args, "imu_id", None),
     )
 
 

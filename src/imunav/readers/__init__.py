@@ -8,6 +8,7 @@ csv with a header                  column names (+ units in ``[..]``/``(..)``/``
 ROS 1 ``.bag``                     ``#ROSBAG V2.0`` magic / ``.bag``
 ROS 2 bag                          folder with ``metadata.yaml``; ``.db3`` / ``.mcap`` file
 PX4 ULog                           ``ULog`` magic / ``.ulg`` (``sensor_combined``, FRD -> FLU)
+MAVLink telemetry log              ``.tlog`` (``HIGHRES_IMU`` / ``SCALED_IMU`` / ``RAW_IMU``, FRD -> FLU)
 =================================  ==========================================================
 
 Every problem with the input is a :class:`~imunav.errors.ReaderError` (units:
@@ -35,16 +36,18 @@ _MAGIC: Final = {
     b"\x89MCAP": "rosbag",
     b"ULog\x01\x12\x35": "ulog",
 }
-_BAG_SUFFIXES: Final = {".bag", ".db3", ".mcap"}
+#: Formats known by the suffix alone (no magic, or a magic some writers leave out).
+_SUFFIX_KINDS: Final = {".bag": "rosbag", ".db3": "rosbag", ".mcap": "rosbag", ".tlog": "mavlink"}
 #: Units fixed by the format (message definition / ULog field names).
 _FIXED_UNITS: Final[dict[str, dict[Kind, str]]] = {
     "rosbag": {"gyro": "rad/s", "accel": "m/s2"},
     "ulog": {"gyro": "rad/s", "accel": "m/s2"},
+    "mavlink": {"gyro": "rad/s", "accel": "m/s2"},
 }
 
 
 def detect_format(path: str | Path) -> tuple[str, Path]:
-    """Which reader a path needs: ``("csv" | "rosbag" | "ulog", file or folder to open)``.
+    """Which reader a path needs: ``("csv" | "rosbag" | "ulog" | "mavlink", file or folder to open)``.
 
     Content decides before the suffix (a ``.txt`` EuRoC csv, a ULog without ``.ulg``). Folders: a ROS 2
     bag (``metadata.yaml``), a EuRoC folder (``mav0/imu0/data.csv`` or ``imu0/data.csv``), or a folder
@@ -73,10 +76,10 @@ def detect_format(path: str | Path) -> tuple[str, Path]:
     for magic, kind in _MAGIC.items():
         if head.startswith(magic):
             return kind, p
-    if p.suffix.lower() in _BAG_SUFFIXES:
+    if (by_suffix := _SUFFIX_KINDS.get(p.suffix.lower())) is not None:  # a .tlog has no magic
         if not head:
             raise ReaderError(f"{p}: file is empty")
-        return "rosbag", p
+        return by_suffix, p
     if p.suffix.lower() == ".ulg":
         if not head:
             raise ReaderError(f"{p}: file is empty")
@@ -92,6 +95,7 @@ def read(
     accel_units: str | None = None,
     topic: str | None = None,
     multi_id: int | None = None,
+    imu_id: int | None = None,
 ) -> ImuLog:
     """Read an IMU log, picking the reader from the content (then the suffix) of ``path``.
 
@@ -110,6 +114,8 @@ def read(
         ROS bags: the ``sensor_msgs/Imu`` topic (needed when there are several).
     multi_id : int, optional
         ULog: the ``sensor_combined`` instance (needed when there are several).
+    imu_id : int, optional
+        MAVLink ``.tlog``: which IMU (default the lowest id in the log).
 
     Returns
     -------
@@ -134,6 +140,10 @@ def read(
         raise SettingsError(
             f"{target}: multi_id={multi_id!r} applies to ULog files only, this is a {kind} file"
         )
+    if kind != "mavlink" and imu_id is not None:
+        raise SettingsError(
+            f"{target}: imu_id={imu_id!r} applies to MAVLink logs only, this is a {kind} file"
+        )
     if kind == "csv":
         from imunav.readers.csvlog import read_csv
 
@@ -143,6 +153,10 @@ def read(
         from imunav.readers.rosbag import read_rosbag
 
         return read_rosbag(target, topic=topic)
+    if kind == "mavlink":
+        from imunav.readers.mavlink import read_tlog
+
+        return read_tlog(target, imu_id=imu_id)
     from imunav.readers.ulog import read_ulog
 
     return read_ulog(target, multi_id=multi_id)
