@@ -176,6 +176,66 @@ def _cmd_demo(args: argparse.Namespace, out: TextIO) -> int:
     return run_demo(Path(args.output), out)
 
 
+# ---- batch (issue 12) -------------------------------------------------------------------------
+
+
+def _cmd_batch(args: argparse.Namespace, out: TextIO) -> int:
+    from imunav.apps.batch import run_batch
+
+    result = run_batch(
+        args.inputs,
+        args.output,
+        method=args.method,
+        preset=args.preset,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        sets=args.set,
+        causal=args.causal,
+        progress=sys.stderr,
+    )
+    table = result.table
+    print(
+        f"batch      {len(table.rows)} runs: {len(table.rows) - result.failed} ok, {result.failed} failed;"
+        f" ran {result.ran}, skipped {result.skipped} (outputs complete and newer than the input)",
+        file=out,
+    )
+    for row in table.failed:
+        where = ", ".join(f"{k}={row[k]}" for k in table.setting_keys)
+        print(f"failed     {row['input']}{f' [{where}]' if where else ''}: {row['error']}", file=out)
+    print(f"wrote      {table.out / 'summary.csv'} and {table.out / 'summary.md'}", file=out)
+    return result.exit_code
+
+
+def _add_batch_parser(sub: Any) -> None:
+    p = sub.add_parser(
+        "batch",
+        help="navigate many logs (folders, globs) on a Dask cluster; one summary table",
+        description="Navigate every log under INPUTS (files, folders searched recursively, globs) on "
+        "dask.distributed: a LocalCluster of --workers processes, or the cluster at --scheduler. Writes "
+        "OUT/<relative path>.tum and .json per log and OUT/summary.csv + summary.md (a row per input; a "
+        "broken log is an error row). A rerun skips the logs whose outputs are complete and newer. Exit "
+        "code 0 when every input is ok, 1 when some failed, 2 for a usage error.",
+    )
+    p.add_argument("inputs", nargs="+", metavar="INPUT", help="log files, folders or globs")
+    p.add_argument("-o", "--output", required=True, metavar="OUT", help="output folder")
+    p.add_argument(
+        "--method", default=DEFAULT_METHOD, choices=tuple(METHODS), help=f"default {DEFAULT_METHOD}"
+    )
+    p.add_argument("--preset", default="quad", choices=("quad", "foot"), help="settings preset (quad)")
+    p.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes (default 2)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="use the Dask cluster at ADDRESS (tcp://host:8786)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=V1[,V2...]",
+        help="override a setting by dotted name (stationary.window_s=0.2,0.3; accel_kf.k = "
+        "accel_kf.r_factor, the paper's k); several --set run their grid over every input",
+    )
+    p.add_argument("--causal", action="store_true", help="past samples only (as the streaming navigator)")
+    p.set_defaults(func=_cmd_batch)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``imunav`` and its subcommands."""
     parser = argparse.ArgumentParser(
@@ -291,6 +351,7 @@ def build_parser() -> argparse.ArgumentParser:
         "-o", "--output", default="out/demo", metavar="DIR", help="output folder (default out/demo)"
     )
     p.set_defaults(func=_cmd_demo)
+    _add_batch_parser(sub)
     return parser
 
 

@@ -1,0 +1,1 @@
+"""Applications built on the library: batch runs over fleets of logs, live MAVLink navigation."""
