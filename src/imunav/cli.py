@@ -236,6 +236,56 @@ def _add_batch_parser(sub: Any) -> None:
     p.set_defaults(func=_cmd_batch)
 
 
+# ---- live MAVLink (issue 12) --------------------------------------------------------------------
+
+
+def _cmd_live(args: argparse.Namespace, out: TextIO) -> int:
+    from imunav.apps.live import run_live
+
+    def ready() -> None:
+        print(f"listening  {args.mavlink} (Ctrl-C to stop)", file=out, flush=True)
+
+    stats = run_live(
+        args.mavlink,
+        output=args.output,
+        duration_s=args.duration,
+        method=args.method,
+        preset=args.preset,
+        imu_id=args.imu_id,
+        tlog=args.tlog,
+        status=sys.stderr,
+        on_ready=ready,
+    )
+    print(
+        f"live       {stats.imu_samples} IMU samples ({stats.message or 'none'}) in {stats.packets} packets;"
+        f" lost {stats.lost} (sequence gaps), {stats.bad} bad, {stats.out_of_order} out of order",
+        file=out,
+    )
+    if args.output:
+        print(f"wrote      {stats.poses_written} poses to {args.output}", file=out)
+    if args.tlog:
+        print(f"wrote      {args.tlog}", file=out)
+    return 0
+
+
+def _add_live_parser(sub: Any) -> None:
+    p = sub.add_parser(
+        "live",
+        help="navigate a live MAVLink stream (HIGHRES_IMU / SCALED_IMU / RAW_IMU)",
+        description="Run the streaming navigator on the IMU messages arriving on a MAVLink UDP port; show "
+        "a live status line; append the trajectory to -o as it goes. Ends on Ctrl-C or after --duration. "
+        "The file written equals 'imunav run --causal' of the same messages saved as a tlog (--tlog).",
+    )
+    p.add_argument("--mavlink", required=True, metavar="udpin:HOST:PORT", help="where to listen")
+    p.add_argument("-o", "--output", help="append the poses to this TUM file")
+    p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds (default: Ctrl-C)")
+    p.add_argument("--method", default=DEFAULT_METHOD, choices=("kf-zvc", "kf"), help="streaming method")
+    p.add_argument("--preset", default="quad", choices=("quad", "foot"), help="settings preset (quad)")
+    p.add_argument("--imu-id", type=int, help="which IMU (default: the first one heard)")
+    p.add_argument("--tlog", metavar="PATH", help="save the packets received as a MAVLink tlog")
+    p.set_defaults(func=_cmd_live)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``imunav`` and its subcommands."""
     parser = argparse.ArgumentParser(
@@ -352,6 +402,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=_cmd_demo)
     _add_batch_parser(sub)
+    _add_live_parser(sub)
     return parser
 
 
