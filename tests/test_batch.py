@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import gzip
+import io
 import os
 import shutil
 import signal
@@ -20,7 +21,7 @@ pytest.importorskip("pymavlink")
 
 from fastlogs import rest_motion_log
 from imunav import navigate, read
-from imunav.apps.batch import COLUMNS, find_inputs
+from imunav.apps.batch import COLUMNS, Progress, find_inputs
 from imunav.apps.sweep import apply, parse_sets
 from imunav.cli import main
 from imunav.errors import SettingsError
@@ -222,3 +223,18 @@ def test_ctrl_c_leaves_a_consistent_summary(scheduler: str, tmp_path: Path) -> N
     assert "interrupted with" in (out / "summary.md").read_text()
     assert main(["batch", str(slow), "-o", str(out), "--scheduler", scheduler]) == 0
     assert sorted(r["input"] for r in _table(out)) == [f"s{k:02d}.csv" for k in range(12)]
+
+
+def test_progress_bar_counts_done_failed_and_eta() -> None:
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    screen = Terminal()
+    bar = Progress(4, screen)
+    bar.step(True)
+    bar.step(False)
+    assert "] 2/4 done, 1 failed, ETA " in screen.getvalue().split("\r")[-1]
+    quiet = io.StringIO()  # not a terminal: no bar in logs
+    Progress(4, quiet).step(True)
+    assert quiet.getvalue() == ""

@@ -82,6 +82,8 @@ class LiveStats:
     def line(self, now: float) -> str:
         """The one-line status."""
         x, y, z = self.pos_w_m
+        if not self.imu_samples:
+            return f"waiting for IMU messages ({self.packets} other packets so far)"
         if not self.calibrated:
             where = "calibrating (keep still)"
         else:
