@@ -103,7 +103,7 @@ def read(
     ----------
     path : path-like
         EuRoC csv or folder, csv with a header, ROS 1 ``.bag``, ROS 2 bag (folder, ``.db3``,
-        ``.mcap``) or PX4 ``.ulg``.
+        ``.mcap``), PX4 ``.ulg`` or MAVLink ``.tlog``.
     time_units : {"s", "ms", "us", "ns"}, optional
         CSV only: unit of the time column when the header does not write it (CLI ``--time-units``).
     gyro_units : {"rad/s", "deg/s"}, optional
