@@ -6,7 +6,9 @@ warms each worker (imports, numba kernels loaded from the cache), and times ``ru
 all logs into a fresh output folder, alternating the two clusters: logs per second, median of
 ``--repeat`` runs each, and the ratio 2 workers / 1 worker. Cluster start-up is not in the
 timing (a long batch pays it once). The issue asks for >= 1.6x on 2 cores; the load average
-printed says how much of the machine other processes took meanwhile.
+printed says how much of the machine other processes took meanwhile, and the worker CPU seconds
+per log and the share of the workers' time spent in tasks say whether the second worker adds
+overhead (it should not: same CPU per log, both busy) or only lacks a free core.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
@@ -44,21 +47,30 @@ def make_inputs(folder: Path, n_logs: int, n_samples: int) -> list[str]:
     return paths
 
 
-def _warm() -> None:
-    """On a worker: import and run the kernels once (loads the numba cache)."""
-    from imunav import navigate
+def _warm(folder: str) -> None:
+    """On a worker: read, navigate and write one csv and one tlog (loads the numba cache, imports)."""
+    from imunav import navigate, read, write
 
-    navigate(rest_motion_log(6000, 1000.0, seed=99))
-    navigate(rest_motion_log(6000, 1000.0, seed=99), causal=True)
+    for path in sorted(Path(folder).iterdir())[:2]:
+        write(navigate(read(path)), Path(folder).parent / f"warm-{os.getpid()}-{path.name}.tum")
 
 
-def _batch(inputs: list[str], address: str, out: Path) -> float:
+def _cpu_s() -> float:
+    return time.process_time()
+
+
+def _batch(inputs: list[str], client: object, address: str, out: Path) -> tuple[float, float, float]:
+    """One timed batch: (logs/s, worker CPU s per log, share of worker time spent in tasks)."""
+    cpu0 = client.run(_cpu_s)  # type: ignore[attr-defined]
     t0 = time.perf_counter()
     result = run_batch(inputs, out, scheduler=address, progress=None)
     wall = time.perf_counter() - t0
+    cpu1 = client.run(_cpu_s)  # type: ignore[attr-defined]
     if result.failed:
         raise SystemExit(f"{result.failed} inputs failed: see {out / 'summary.md'}")
-    return len(inputs) / wall
+    cpu = sum(cpu1[k] - cpu0[k] for k in cpu0)
+    busy = sum(float(r["wall_s"]) for r in result.table.sorted_rows()) / (len(cpu0) * wall)
+    return len(inputs) / wall, cpu / len(inputs), busy
 
 
 def throughputs(inputs: list[str], repeat: int, tmp: Path) -> dict[int, list[float]]:
@@ -70,20 +82,27 @@ def throughputs(inputs: list[str], repeat: int, tmp: Path) -> dict[int, list[flo
     from dask.distributed import Client, LocalCluster
 
     rates: dict[int, list[float]] = {1: [], 2: []}
-    opts = {"threads_per_worker": 1, "dashboard_address": None, "silence_logs": logging.ERROR}
+    opts: dict[str, Any] = {"threads_per_worker": 1, "dashboard_address": None, "silence_logs": logging.ERROR}
     with (
         LocalCluster(n_workers=1, **opts) as c1,
         LocalCluster(n_workers=2, **opts) as c2,
         Client(c1) as k1,
         Client(c2) as k2,
     ):
-        k1.run(_warm)
-        k2.run(_warm)
+        folder = str(Path(inputs[0]).parent)
+        k1.run(_warm, folder)
+        k2.run(_warm, folder)
         for r in range(repeat):
-            for workers, cluster in ((1, c1), (2, c2)):
-                rate = _batch(inputs, cluster.scheduler_address, tmp / f"out-w{workers}-r{r}")
+            for workers, cluster, client in ((1, c1, k1), (2, c2, k2)):
+                rate, cpu, busy = _batch(
+                    inputs, client, cluster.scheduler_address, tmp / f"out-w{workers}-r{r}"
+                )
                 rates[workers].append(rate)
-                print(f"  run {r + 1}, {workers} worker(s): {rate:.3f} logs/s", flush=True)
+                print(
+                    f"  run {r + 1}, {workers} worker(s): {rate:.3f} logs/s, {cpu:.3f} worker CPU s per log,"
+                    f" workers in tasks {100 * busy:.0f} % of the time",
+                    flush=True,
+                )
     return rates
 
 
