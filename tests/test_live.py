@@ -22,7 +22,7 @@ from imunav.apps.live import LiveStats, parse_endpoint, run_live
 from imunav.cli import main
 from imunav.errors import SettingsError
 from imunav.readers.truth import read_truth
-from mavlogs import imu_packets
+from mavlogs import encoder, imu_packets
 
 SRC = Path(__file__).parents[1] / "src"
 
@@ -97,16 +97,30 @@ def test_short_stream_equals_run_causal(tmp_path: Path) -> None:
     assert (tmp_path / "received.tlog").read_bytes().count(b"\xfd") >= 1000
 
 
-def test_lost_packets_are_counted(tmp_path: Path) -> None:
+def test_lost_bad_and_repeated_packets_are_counted(tmp_path: Path) -> None:
     log = rest_motion_log(600, 200.0, seed=3)
     packets, _ = imu_packets(log)
     dropped = {100, 101, 102, 350, 599 - 1}
+    corrupt = bytearray(packets[200])
+    corrupt[20] ^= 0xFF  # a payload byte: the checksum fails
+    packets[200] = bytes(corrupt)
+    mav = encoder()
+    mav.seq = 400 % 256  # type: ignore[attr-defined]
+    nan = float("nan")
+    packets[400] = bytes(
+        mav.highres_imu_encode(  # type: ignore[attr-defined]
+            7_000_000, nan, 0.0, -9.8, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1013.0, 0.0, 0.0, 25.0, 0x3F, 0
+        ).pack(mav)
+    )
+    stream = [p for k, p in enumerate(packets) if k not in dropped]
+    stream.insert(300, stream[299])  # one packet arrives twice
     port = _free_port()
     th, result = _live_in_thread(port, tmp_path, duration_s=3.0)
-    send(port, [p for k, p in enumerate(packets) if k not in dropped], 2000.0)
+    send(port, stream, 2000.0)
     th.join(30)
-    assert result[0].lost == len(dropped)
-    assert result[0].imu_samples == 600 - len(dropped)
+    stats = result[0]
+    assert (stats.lost, stats.bad, stats.out_of_order) == (len(dropped), 2, 1)
+    assert stats.imu_samples == 600 - len(dropped) - 2
 
 
 def test_bad_endpoints() -> None:

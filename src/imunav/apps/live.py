@@ -69,6 +69,8 @@ class LiveStats:
         else:
             seq, key = packet[2], (packet[3], packet[4])
         prev = self._seq.get(key)
+        if prev == seq:
+            return  # the same packet again (a link that repeats): nothing lost
         if prev is not None:
             self.lost += (seq - prev - 1) % 256
         self._seq[key] = seq
@@ -197,11 +199,15 @@ class _Session:
         if self.clock is None or sample.name != st.message or sample.imu_id != self.imu_id:
             st.other_imus += 1
             return
+        gyro, accel = np.array(sample.gyro_b_radps), np.array(sample.accel_b_mps2)
+        if not (np.isfinite(gyro).all() and np.isfinite(accel).all()):
+            st.bad += 1  # a NaN reading (the tlog reader refuses the whole log for it) is skipped here
+            return
         t = self.clock.seconds(sample.stamp, wall)
         if not t > st.last_t_s and st.imu_samples:
             st.out_of_order += 1  # a repeated or late packet: the navigator needs increasing time
             return
-        state = self.nav.update(t, np.array(sample.gyro_b_radps), np.array(sample.accel_b_mps2))
+        state = self.nav.update(t, gyro, accel)
         st.imu_samples += 1
         st.last_t_s = t
         st._arrivals.append(time.monotonic())
