@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from imunav.errors import SettingsError
-from imunav.sim import SCENARIOS, Motion, SensorErrors, get_scenario, simulate
+from imunav.sim import SCENARIOS, Motion, MotionLike, SensorErrors, get_scenario, simulate
 from imunav.sim.motion import septic_ramp
 
 CLEAN = SensorErrors.clean()
@@ -23,11 +23,15 @@ def test_every_scenario_starts_at_rest_at_the_origin_with_yaw_zero(name: str) ->
     params = inspect.signature(entry.function).parameters.values()
     assert all(p.kind is inspect.Parameter.KEYWORD_ONLY and p.default is not p.empty for p in params)
     motion = entry.function()
-    assert isinstance(motion, Motion)
+    assert isinstance(motion, MotionLike)
     intervals = motion.moving_intervals()
     assert not intervals or intervals[0][0] >= 2.0
-    np.testing.assert_array_equal(motion.position([0.0]), [[0.0, 0.0, 0.0]])
-    assert motion.euler_rad([0.0])[0, 2] == 0.0
+    if isinstance(motion, Motion):
+        np.testing.assert_array_equal(motion.position([0.0]), [[0.0, 0.0, 0.0]])
+        assert motion.euler_rad([0.0])[0, 2] == 0.0
+    else:  # a quadrotor flight (tests/test_sim_flights.py): the CoM starts at 0, yaw 0
+        assert motion.path.position([0.0]).tolist() == [[0.0, 0.0, 0.0]]  # type: ignore[attr-defined]
+        assert motion.path.yaw_rad([0.0]).tolist() == [0.0]  # type: ignore[attr-defined]
 
 
 @pytest.mark.parametrize(

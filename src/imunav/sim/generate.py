@@ -40,6 +40,7 @@ t = 0, z up, initial yaw 0 (a rotation about z, which leaves the body-frame sign
 
 from __future__ import annotations
 
+import inspect
 import math
 from dataclasses import dataclass
 from typing import Any, Literal, get_args
@@ -52,7 +53,7 @@ from imunav.frames import STANDARD_GRAVITY_MPS2, rotation_to_euler
 from imunav.records import BoolArray, FloatArray, GroundTruth, ImuLog
 from imunav.sim.errors import SensorErrors, corrupt, realise
 from imunav.sim.motion import MotionLike, MountedMotion, interval_stationary
-from imunav.sim.scenarios import get_scenario
+from imunav.sim.scenarios import SCENARIOS, get_scenario
 
 #: Key of the per-sample rest mask in ``GroundTruth.meta`` (a read-only (n,) bool array).
 STATIONARY_KEY = "stationary"
@@ -63,6 +64,9 @@ SAMPLING_MODES: tuple[str, ...] = get_args(Sampling)
 
 #: Lowest internal (generation) rate, Hz.
 MIN_INTERNAL_RATE_HZ = 2000.0
+
+#: Internal sub-steps evaluated at once (bounds the memory of long logs: ~100 MB).
+_CHUNK_SUBSTEPS = 400_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -171,10 +175,13 @@ def clean_signals(
     accel = np.asarray(rot_k.inv().apply(np.tile(gravity_w, (n, 1))), dtype=np.float64)
 
     moving = np.flatnonzero(~stationary)
-    if moving.size and sampling == "average":
-        gyro[moving], accel[moving] = _averaged(motion, t_prev[moving], t[moving], m, gravity_w)
-    elif moving.size:
-        gyro[moving], accel[moving] = _increments(motion, t_prev[moving], t[moving], gravity_w)
+    chunk = max(1, _CHUNK_SUBSTEPS // (m + 1 if sampling == "average" else 2))
+    for lo in range(0, moving.size, chunk):
+        idx = moving[lo : lo + chunk]
+        if sampling == "average":
+            gyro[idx], accel[idx] = _averaged(motion, t_prev[idx], t[idx], m, gravity_w)
+        else:
+            gyro[idx], accel[idx] = _increments(motion, t_prev[idx], t[idx], gravity_w)
 
     # Truth frame: origin at the start, initial yaw 0 (paper §3 starts every test at (0, 0, 0)).
     p0 = motion.position(np.array([t[0]]))[0]
@@ -266,14 +273,20 @@ def simulate(
         Corrupted readings; ``t_s`` starts at 0. ``meta`` names the scenario, seed, rate and settings.
     truth : GroundTruth
         True position, velocity and attitude at each sample (origin at start, z up, initial yaw 0),
-        the true per-sample biases (drift and random walk included), and in
+        the true per-sample biases (drift and random walk included), in ``meta["motion"]`` what
+        the motion says of itself (a quadrotor's drag, lever arm, rotor rotation and drawn
+        parameters; empty for a plain :class:`~imunav.sim.Motion`), and in
         ``meta["stationary"]`` a read-only (n,) bool mask: True where the body was at rest over the
         whole sample interval (so the clean reading is exactly the rest reading).
     """
     errors = errors if errors is not None else SensorErrors()
     if isinstance(scenario, str):
         name = scenario
-        motion: MotionLike = get_scenario(scenario, **scenario_kwargs)
+        entry = SCENARIOS.get(scenario)
+        draw = dict(scenario_kwargs)
+        if entry is not None and "seed" in inspect.signature(entry.function).parameters:
+            draw.setdefault("seed", int(seed))  # flights drawn per seed (imunav.sim.flights)
+        motion: MotionLike = get_scenario(scenario, **draw)
     else:
         if scenario_kwargs:
             raise SettingsError(f"scenario keyword arguments {sorted(scenario_kwargs)} need a scenario name")
@@ -282,6 +295,8 @@ def simulate(
     if not isinstance(seed, int | np.integer):
         raise SettingsError(f"seed must be an integer, got {seed!r}")
 
+    describe = getattr(motion, "meta", None)
+    motion_meta = describe() if callable(describe) else {}
     root = np.random.default_rng(int(seed))
     gyro_rng, accel_rng, jitter_rng, mount_rng = root.spawn(4)  # the first three as before
     mount = errors.draw_mounting(mount_rng)
@@ -329,6 +344,7 @@ def simulate(
                 "accel": accel_real.as_dict(),
                 "mounting_rotvec_rad": mount.tolist(),
             },
+            "motion": motion_meta,
             STATIONARY_KEY: stationary,
         },
     )

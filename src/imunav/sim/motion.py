@@ -1,7 +1,7 @@
 """Smooth rigid-body motions: position ``p_w(t)`` and attitude ``rot_wb(t)`` as functions of time.
 
-A :class:`Motion` is a rest pose plus a sum of *ramps*. A ramp moves a 3-vector (a displacement in
-m, or a change of (roll, pitch, yaw) in rad) from 0 to ``delta`` over ``[start_s, start_s +
+A :class:`Motion` is a rest pose plus a sum of *ramps*. A ramp (by default) moves a 3-vector (a
+displacement in m, or a change of (roll, pitch, yaw) in rad) from 0 to ``delta`` over ``[start_s, start_s +
 duration_s]`` along the septic minimum-snap profile
 
     s(tau) = 35 tau^4 - 84 tau^5 + 70 tau^6 - 20 tau^7,   tau in [0, 1],
@@ -11,7 +11,9 @@ attitude C2 in Euler mode; in thrust mode (a quadrotor, whose roll and pitch fol
 acceleration) the attitude is C1 (the body rate depends on the jerk, which is continuous). Starts
 and stops from rest are clean: the body rate and the specific force leave their rest values
 smoothly. Outside ``[0, duration_s]`` the body is at rest (the pose at 0 before, the final pose
-after), so an IMU sample whose averaging interval reaches before 0 is well defined.
+after), so an IMU sample whose averaging interval reaches before 0 is well defined. A ramp may
+instead follow the quintic minimum-jerk profile (``profile="minjerk"``), the usual model of a
+quadrotor's point-to-point move (:mod:`imunav.sim.quad`).
 
 Anything with the attributes of :class:`MotionLike` can be simulated; :class:`Motion` is the
 concrete, validated form every scenario returns.
@@ -58,6 +60,34 @@ def septic_ramp(tau: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
     return s, ds, dds
 
 
+def minimum_jerk_ramp(tau: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Minimum-jerk ramp ``s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5`` and its first two derivatives.
+
+    Velocity and acceleration vanish at both ends; the jerk does not (``60`` at both ends), so in
+    thrust mode the body rate steps from 0 when the move starts. Acceleration peaks at
+    ``tau = 1/2 -+ sqrt(3)/6``, where the jerk is zero (constant tilt, the gyro reads its bias).
+
+    Parameters
+    ----------
+    tau : (n,) array_like
+        Normalised time; clipped to [0, 1].
+
+    Returns
+    -------
+    s, ds, dds : (n,) float64
+    """
+    x = np.clip(np.asarray(tau, dtype=np.float64), 0.0, 1.0)
+    x2 = x * x
+    s = x2 * x * (10.0 + x * (-15.0 + 6.0 * x))
+    ds = x2 * (30.0 + x * (-60.0 + 30.0 * x))
+    dds = x * (60.0 + x * (-180.0 + 120.0 * x))
+    return s, ds, dds
+
+
+#: Ramp profiles by name: ``"septic"`` (minimum snap, the default) and ``"minjerk"`` (quintic).
+PROFILES = {"septic": septic_ramp, "minjerk": minimum_jerk_ramp}
+
+
 def _vec3(name: str, value: ArrayLike) -> Vec3:
     arr = np.asarray(value, dtype=np.float64)
     if arr.shape != (3,) or not np.all(np.isfinite(arr)):
@@ -78,11 +108,15 @@ class Ramp:
     delta : (3,) tuple of float
         Total change: a displacement in the world frame (m) for a position ramp, or a change of
         (roll, pitch, yaw) (rad) for an attitude ramp.
+    profile : {"septic", "minjerk"}
+        Shape of the change: minimum snap (C3, default) or minimum jerk (C2; see
+        :func:`minimum_jerk_ramp`).
     """
 
     start_s: float
     duration_s: float
     delta: Vec3
+    profile: str = "septic"
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.start_s) and self.start_s >= 0.0):
@@ -90,6 +124,8 @@ class Ramp:
         if not (np.isfinite(self.duration_s) and self.duration_s > 0.0):
             raise SettingsError(f"Ramp.duration_s must be finite and > 0, got {self.duration_s!r}")
         object.__setattr__(self, "delta", _vec3("Ramp.delta", self.delta))
+        if self.profile not in PROFILES:
+            raise SettingsError(f"Ramp.profile must be one of {tuple(PROFILES)}, got {self.profile!r}")
 
     @property
     def stop_s(self) -> float:
@@ -99,7 +135,7 @@ class Ramp:
     def evaluate(self, t_s: FloatArray, order: int) -> FloatArray:
         """Value (order 0), rate (1) or second derivative (2) at times ``t_s``, shape (n, 3)."""
         tau = (t_s - self.start_s) / self.duration_s
-        s = septic_ramp(tau)[order] / self.duration_s**order
+        s = PROFILES[self.profile](tau)[order] / self.duration_s**order
         return np.asarray(s[:, None] * np.asarray(self.delta), dtype=np.float64)
 
 
@@ -217,6 +253,10 @@ class Motion:
         if self.thrust_aligned:
             euler[:, :2] = thrust_roll_pitch(self.acceleration(t_s), euler[:, 2], self.gravity_mps2)
         return euler
+
+    def yaw_rad(self, t_s: ArrayLike) -> FloatArray:
+        """Yaw, rad, shape (n,) (what a :class:`~imunav.sim.quad.Quadrotor` flying this path holds)."""
+        return self._sum(self.attitude_ramps, t_s, 0)[:, 2] + self.euler0_rad[2]
 
     def rotation(self, t_s: ArrayLike) -> Rotation:
         """Attitude ``rot_wb`` at each time, a scipy Rotation of length n."""

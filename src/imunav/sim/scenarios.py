@@ -1,9 +1,11 @@
 """Named scenarios: the paper's three tests (§3.1-3.3) and quadrotor-like manoeuvres.
 
 Every scenario is a function with keyword parameters only (good defaults) that returns a
-:class:`~imunav.sim.motion.Motion` starting at rest at the origin with yaw 0, with at least 2 s at
-rest first (so calibration has a static window; paper §3.3 uses 200 samples) and, for most, a rest
-at the end. :data:`SCENARIOS` maps each name to ``(function, one-line description)``.
+:class:`~imunav.sim.motion.Motion` (or, for the quadrotor flights of :mod:`imunav.sim.flights`,
+whose parameters are drawn per ``seed``, a :class:`~imunav.sim.quad.Quadrotor`) starting at rest at
+the origin with yaw 0, with at least 2 s at rest first (so calibration has a static window; paper
+§3.3 uses 200 samples) and, for most, a rest at the end. :data:`SCENARIOS` maps each name to
+``(function, one-line description)``.
 """
 
 from __future__ import annotations
@@ -15,7 +17,14 @@ from types import MappingProxyType
 from typing import Any, NamedTuple
 
 from imunav.errors import SettingsError
-from imunav.sim.motion import Motion, Ramp, Vec3
+from imunav.sim.flights import (
+    quad_drag_flight,
+    quad_legs_minjerk,
+    quad_long_flight,
+    quad_minjerk,
+    quad_yaw_translate,
+)
+from imunav.sim.motion import Motion, MotionLike, Ramp, Vec3
 
 _MIN_REST_S = 2.0
 
@@ -197,7 +206,7 @@ def roll(
 class ScenarioEntry(NamedTuple):
     """A registered scenario: the function making its motion and a one-line description."""
 
-    function: Callable[..., Motion]
+    function: Callable[..., MotionLike]
     description: str
 
 
@@ -214,11 +223,26 @@ SCENARIOS: Mapping[str, ScenarioEntry] = MappingProxyType(
         "yaw-turn": ScenarioEntry(yaw_turn, "level turn in place by 90° in 3 s"),
         "hover-still": ScenarioEntry(hover_still, "60 s at rest (bias drift, detector false alarms)"),
         "roll": ScenarioEntry(roll, "roll about X by 45° in 2 s and hold"),
+        "quad-minjerk": ScenarioEntry(
+            quad_minjerk, "per seed: minimum-jerk move of 1-4 m in 4-8 s, thrust tilt"
+        ),
+        "quad-yaw-translate": ScenarioEntry(
+            quad_yaw_translate, "per seed: yaw 45-180° at hover, then a minimum-jerk move"
+        ),
+        "quad-legs-minjerk": ScenarioEntry(
+            quad_legs_minjerk, "per seed: 3 minimum-jerk legs, stops, yaw to face each leg"
+        ),
+        "quad-long-flight": ScenarioEntry(
+            quad_long_flight, "per seed: 1 h smooth flight, never stops, tilt up to 25°"
+        ),
+        "quad-drag-flight": ScenarioEntry(
+            quad_drag_flight, "per seed: 120 s flight with rotor drag, lever arm, rotor tilt"
+        ),
     }
 )
 
 
-def get_scenario(name: str, **kwargs: Any) -> Motion:
+def get_scenario(name: str, **kwargs: Any) -> MotionLike:
     """The motion of scenario ``name`` with keyword parameters ``kwargs``.
 
     Raises
