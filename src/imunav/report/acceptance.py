@@ -9,18 +9,30 @@ tool can know (the simulator's truth frame: origin and yaw 0 at the start, gravi
 * ``roll``: a 30-60 deg roll from rest; final roll error, deg;
 * ``rest``: 60 s at rest; end-point drift, m.
 
-Rates are drawn from {100, 200} Hz. Seeds are reproducible.
+Issue 9 adds flights the core checks did not have (:mod:`imunav.sim.flights`), each drawn per seed:
+
+* ``quad-minjerk``: rest, minimum-jerk move of 1-4 m in 4-8 s, rest (thrust tilt);
+* ``quad-yaw-translate``: yaw 45-180 deg at hover, then a minimum-jerk move;
+* ``quad-legs-minjerk``: three minimum-jerk legs with stops and a yaw between them;
+* ``long-flight``: a flight that never rests after 3 s (tilt up to 25 deg), ``long_s`` long; tilt
+  RMSE, deg, beside imufusion's AHRS (x-io Fusion, when installed) on the same samples.
+
+Rates are drawn from {100, 200} Hz. Seeds are reproducible. ``python -m imunav.report.acceptance N``
+prints, per method, the median and 90th percentile of every check over N seeds (a cell is flagged
+``bimodal`` when p90 > 5 x median) and writes the scores as JSON (:func:`main`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+import math
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from imunav.pipeline import NavSettings, navigate
+from imunav import NavSettings, navigate
+from imunav.errors import ImuNavError
 from imunav.records import FloatArray, GroundTruth, ImuLog, Trajectory
 
 
@@ -33,6 +45,8 @@ class Check:
     target: float
     draw: Callable[[np.random.Generator], tuple[str, dict[str, Any]]]
     score: Callable[[Trajectory, GroundTruth], float]
+    p90_target: float = math.inf
+    sampling: str = "average"
 
 
 def _path_length(pos: FloatArray) -> float:
@@ -48,6 +62,25 @@ def _roll_error_deg(traj: Trajectory, truth: GroundTruth) -> float:
     assert euler is not None  # the simulator always gives attitude
     d = (traj.euler_rad[-1, 0] - euler[-1, 0] + np.pi) % (2 * np.pi) - np.pi
     return float(abs(np.degrees(d)))
+
+
+def _tilt_b(euler_rad: FloatArray) -> FloatArray:
+    """Unit gravity direction in the body frame (up, as the accelerometer reads it at rest), (n, 3)."""
+    roll, pitch = euler_rad[:, 0], euler_rad[:, 1]
+    cp = np.cos(pitch)
+    return np.column_stack([-np.sin(pitch), cp * np.sin(roll), cp * np.cos(roll)])
+
+
+def tilt_rmse_deg(euler_rad: FloatArray, truth: GroundTruth) -> float:
+    """RMS of the angle between estimated and true gravity directions in the body frame, deg."""
+    true = truth.euler_rad
+    assert true is not None  # the simulator always gives attitude
+    cos = np.clip(np.einsum("ij,ij->i", _tilt_b(euler_rad), _tilt_b(true)), -1.0, 1.0)
+    return float(np.degrees(np.sqrt(np.mean(np.arccos(cos) ** 2))))
+
+
+def _tilt_rmse(traj: Trajectory, truth: GroundTruth) -> float:
+    return tilt_rmse_deg(np.asarray(traj.euler_rad), truth)
 
 
 def _drift_m(traj: Trajectory, truth: GroundTruth) -> float:
@@ -78,6 +111,16 @@ def _rest(_rng: np.random.Generator) -> tuple[str, dict[str, Any]]:
     return "hover-still", {"duration_s": 60.0}
 
 
+def _flight(name: str, **kwargs: Any) -> Callable[[np.random.Generator], tuple[str, dict[str, Any]]]:
+    """A flight of :mod:`imunav.sim.flights`: its parameters are drawn from the simulation's seed."""
+
+    def draw(_rng: np.random.Generator) -> tuple[str, dict[str, Any]]:
+        return name, dict(kwargs)
+
+    return draw
+
+
+#: The core issue's checks (their targets are what tests/test_pipeline.py holds the default to).
 CHECKS: dict[str, Check] = {
     c.name: c
     for c in (
@@ -88,6 +131,40 @@ CHECKS: dict[str, Check] = {
     )
 }
 
+#: Issue 9's flights; targets (median, p90) are the issue's.
+FLIGHT_CHECKS: dict[str, Check] = {
+    c.name: c
+    for c in (
+        Check("quad-minjerk", "% of path", 0.7, _flight("quad-minjerk"), _end_error_pct, 2.0),
+        Check("quad-yaw-translate", "% of path", 1.0, _flight("quad-yaw-translate"), _end_error_pct, 3.0),
+        Check("quad-legs-minjerk", "% of path", 0.3, _flight("quad-legs-minjerk"), _end_error_pct, 1.0),
+    )
+}
+
+#: Issue 9's roll target (the core check's is 0.5 deg).
+ROLL_TARGET_DEG = 0.05
+
+
+def long_flight_check(duration_s: float = 600.0) -> Check:
+    """The never-resting flight, ``duration_s`` long; tilt RMSE (target: imufusion's, checked per row)."""
+    return Check(
+        "long-flight",
+        "tilt RMSE deg",
+        math.nan,
+        _flight("quad-long-flight", duration_s=float(duration_s)),
+        _tilt_rmse,
+        sampling="increment",  # hours of samples: no 2 kHz oversampling (smooth motion, O(dt^2) apart)
+    )
+
+
+def _check(name: str) -> Check:
+    table = {**CHECKS, **FLIGHT_CHECKS}
+    if name in table:
+        return table[name]
+    if name == "long-flight":
+        return long_flight_check()
+    raise KeyError(f"unknown check {name!r}; known: {', '.join([*table, 'long-flight'])}")
+
 
 def simulate_case(check: Check, seed: int) -> tuple[ImuLog, GroundTruth]:
     """The simulated log and truth of ``check`` for ``seed`` (MEMS errors, 100 or 200 Hz)."""
@@ -96,14 +173,15 @@ def simulate_case(check: Check, seed: int) -> tuple[ImuLog, GroundTruth]:
     rng = np.random.default_rng([seed, 7919])
     scenario, kwargs = check.draw(rng)
     rate = float(rng.choice([100.0, 200.0]))
-    return simulate(scenario, rate_hz=rate, errors=SensorErrors(), seed=seed, **kwargs)
+    sampling: Any = check.sampling
+    return simulate(scenario, rate_hz=rate, errors=SensorErrors(), seed=seed, sampling=sampling, **kwargs)
 
 
 def run_check(
     name: str, seeds: Iterable[int], method: str = "kf-zvc", settings: NavSettings | None = None
 ) -> FloatArray:
-    """Scores of check ``name`` for each seed."""
-    check = CHECKS[name]
+    """Scores of check ``name`` (core or flight) for each seed."""
+    check = _check(name)
     scores = []
     for seed in seeds:
         log, truth = simulate_case(check, seed)
@@ -113,7 +191,7 @@ def run_check(
 
 def summarise(name: str, scores: FloatArray) -> dict[str, Any]:
     """Median, 90th percentile, worst and the target of one check."""
-    check = CHECKS[name]
+    check = _check(name)
     return {
         "check": name,
         "unit": check.unit,
@@ -174,17 +252,227 @@ def accuracy_table(seeds: int, variants: Iterable[str] | None = None) -> str:
     return "\n".join(lines)
 
 
+def fusion_euler_rad(log: ImuLog) -> FloatArray:
+    """(roll, pitch, yaw) from imufusion's AHRS (x-io Fusion) without magnetometer, (n, 3), rad.
+
+    Fusion's own recommended set-up (its README example): gain 0.5, acceleration rejection 10 deg,
+    rejection timeout 5 s, gyroscope range 2000 deg/s, and its gyroscope bias estimator (``Bias``,
+    learning at rest: the 3 s before the flight). Its inputs are deg/s and g; its NWU earth frame and
+    quaternion ``rot_wb`` match ours (x forward, y left, z up).
+    """
+    import imufusion
+
+    dt = np.diff(log.t_s, prepend=log.t_s[0] - (log.t_s[1] - log.t_s[0]))
+    rate = float(1.0 / np.median(dt))
+    ahrs = imufusion.Ahrs()
+    ahrs.set_settings(
+        imufusion.AhrsSettings(
+            sample_rate=rate,
+            convention=imufusion.CONVENTION_NWU,
+            gain=0.5,
+            gyroscope_range=2000.0,
+            acceleration_rejection=10.0,
+            rejection_timeout=5.0,
+        )
+    )
+    bias = imufusion.Bias()
+    bias.set_settings(imufusion.BiasSettings(sample_rate=rate))
+    gyro = np.degrees(np.asarray(log.gyro_b_radps, dtype=np.float64))
+    accel = np.asarray(log.accel_b_mps2, dtype=np.float64) / 9.80665
+    quat = np.empty((len(log), 4))
+    for k in range(len(log)):
+        ahrs.set_sample_period(float(dt[k]))
+        ahrs.update_no_magnetometer(bias.update(gyro[k]), accel[k])
+        quat[k] = ahrs.get_quaternion()
+    from imunav.frames import quat_wxyz_to_euler
+
+    return np.asarray(quat_wxyz_to_euler(quat), dtype=np.float64)
+
+
+def _have_fusion() -> bool:
+    try:
+        import imufusion  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+DEFAULT_METHODS = ("raw", "kf", "kf-zvc")
+FUSION = "imufusion"
+
+
+def run_acceptance(
+    seeds: int,
+    methods: Sequence[str] = DEFAULT_METHODS,
+    *,
+    long_s: float = 600.0,
+    checks: Sequence[str] | None = None,
+    fusion: bool = True,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """Scores of every method on every check over seeds 0 .. seeds-1; one simulation per (check, seed).
+
+    A method that raises :class:`~imunav.errors.ImuNavError` on a case scores NaN and is counted
+    in ``failures``. On the long flight imufusion's AHRS (when installed and ``fusion``) is scored too.
+
+    Returns
+    -------
+    dict
+        ``{"seeds", "long_s", "methods", "checks": {name: {"unit", "target_median", "target_p90",
+        "scores": {method: [score per seed]}}}}`` -- what :func:`summary_rows` and the JSON use.
+    """
+    table = {**CHECKS, **FLIGHT_CHECKS, "long-flight": long_flight_check(long_s)}
+    names = list(checks) if checks is not None else list(table)
+    out: dict[str, Any] = {
+        "seeds": int(seeds),
+        "long_s": float(long_s),
+        "methods": list(methods),
+        "checks": {},
+    }
+    for name in names:
+        check = table[name]
+        target = ROLL_TARGET_DEG if name == "roll" else check.target
+        scored = [*methods, FUSION] if name == "long-flight" and fusion and _have_fusion() else list(methods)
+        scores: dict[str, list[float]] = {m: [] for m in scored}
+        for seed in range(seeds):
+            log, truth = simulate_case(check, seed)
+            for method in methods:
+                try:
+                    scores[method].append(check.score(navigate(log, method), truth))
+                except ImuNavError:
+                    scores[method].append(math.nan)
+            if FUSION in scores:
+                scores[FUSION].append(tilt_rmse_deg(fusion_euler_rad(log), truth))
+        out["checks"][name] = {
+            "unit": check.unit,
+            "target_median": target,
+            "target_p90": check.p90_target,
+            "scores": scores,
+        }
+        if progress is not None:
+            progress(name)
+    return out
+
+
+def _stats(scores: Sequence[float]) -> dict[str, Any]:
+    arr = np.asarray(scores, dtype=np.float64)
+    ok = arr[np.isfinite(arr)]
+    if ok.size == 0:
+        return {
+            "median": math.nan,
+            "p90": math.nan,
+            "max": math.nan,
+            "failures": int(arr.size),
+            "bimodal": False,
+        }
+    median, p90 = float(np.median(ok)), float(np.percentile(ok, 90))
+    return {
+        "median": median,
+        "p90": p90,
+        "max": float(ok.max()),
+        "failures": int(arr.size - ok.size),
+        "bimodal": bool(p90 > 5.0 * median and p90 > 0.0),
+    }
+
+
+def summary_rows(result: dict[str, Any]) -> dict[str, dict[str, dict[str, Any]]]:
+    """Per check and method: median, p90, max, failures, bimodal (p90 > 5 x median), met."""
+    rows: dict[str, dict[str, dict[str, Any]]] = {}
+    for name, entry in result["checks"].items():
+        fusion = entry["scores"].get(FUSION)
+        fusion_median = _stats(fusion)["median"] if fusion is not None else math.nan
+        rows[name] = {}
+        for method, scores in entry["scores"].items():
+            st = _stats(scores)
+            if name == "long-flight":  # target: no worse than imufusion's on the same samples
+                st["met"] = bool(st["median"] <= fusion_median) if method != FUSION else None
+            else:
+                st["met"] = bool(st["median"] <= entry["target_median"] and st["p90"] <= entry["target_p90"])
+            rows[name][method] = st
+    return rows
+
+
+def _cell(st: dict[str, Any]) -> str:
+    text = f"{st['median']:.3g} ({st['p90']:.3g})"
+    if st["failures"]:
+        text += f" [{st['failures']} failed]"
+    if st["bimodal"]:
+        text += " **bimodal**"
+    if st["met"] is True:
+        text += " ✓"
+    return text
+
+
+def markdown_table(result: dict[str, Any]) -> str:
+    """Rows: checks; columns: methods (and imufusion); cells: median (p90), flags, ✓ when on target."""
+    rows = summary_rows(result)
+    columns = list(result["methods"])
+    if any(FUSION in r for r in rows.values()):
+        columns.append(FUSION)
+    lines = [
+        "| check [unit] | target median (p90) | " + " | ".join(columns) + " |",
+        "|" + "---|" * (len(columns) + 2),
+    ]
+    for name, per_method in rows.items():
+        entry = result["checks"][name]
+        if name == "long-flight":
+            target = f"<= {FUSION}"
+            label = f"{name} {result['long_s']:g} s [{entry['unit']}]"
+        else:
+            p90 = entry["target_p90"]
+            target = f"{entry['target_median']:g}" + (f" ({p90:g})" if math.isfinite(p90) else "")
+            label = f"{name} [{entry['unit']}]"
+        cells = [_cell(per_method[c]) if c in per_method else "" for c in columns]
+        lines.append(f"| {label} | {target} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
-    """``python -m imunav.report.acceptance [SEEDS]``: print the accuracy table."""
+    """``python -m imunav.report.acceptance [SEEDS] [--methods a,b] [--long-s S] [--json PATH]``.
+
+    Prints the markdown table of :func:`markdown_table` and writes the scores and statistics as JSON
+    (default ``out/acceptance.json``). ``--variants`` prints the older settings-variant table instead.
+    """
+    import argparse
+    import json
     import sys
     import time
+    from pathlib import Path
 
-    args = sys.argv[1:] if argv is None else argv
-    seeds = int(args[0]) if args else 100
+    parser = argparse.ArgumentParser(prog="python -m imunav.report.acceptance")
+    parser.add_argument("seeds", nargs="?", type=int, default=20, help="seeds per check (default 20)")
+    parser.add_argument("--methods", default=",".join(DEFAULT_METHODS), help="comma-separated method names")
+    parser.add_argument("--long-s", type=float, default=600.0, help="long-flight duration, s (default 600)")
+    parser.add_argument("--checks", help="comma-separated subset of checks (default: all)")
+    parser.add_argument("--json", default="out/acceptance.json", help="where to write the JSON")
+    parser.add_argument("--no-fusion", action="store_true", help="skip imufusion's AHRS")
+    parser.add_argument("--variants", action="store_true", help="the settings-variant table (core checks)")
+    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     t0 = time.perf_counter()
-    print(f"Monte-Carlo accuracy, {seeds} seeds per check, median (90th percentile)\n")
-    print(accuracy_table(seeds))
-    print(f"\n({time.perf_counter() - t0:.0f} s)")
+    if args.variants:
+        print(f"Monte-Carlo accuracy, {args.seeds} seeds per check, median (90th percentile)\n")
+        print(accuracy_table(args.seeds))
+        print(f"\n({time.perf_counter() - t0:.0f} s)")
+        return 0
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    checks = [c.strip() for c in args.checks.split(",")] if args.checks else None
+
+    def progress(name: str) -> None:
+        print(f"  done {name} ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
+
+    result = run_acceptance(
+        args.seeds, methods, long_s=args.long_s, checks=checks, fusion=not args.no_fusion, progress=progress
+    )
+    elapsed = time.perf_counter() - t0
+    print(f"Monte-Carlo acceptance, {args.seeds} seeds per check: median (90th percentile)\n")
+    print(markdown_table(result))
+    print(f"\n({elapsed:.0f} s)")
+    result["summary"] = summary_rows(result)
+    result["elapsed_s"] = elapsed
+    path = Path(args.json)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(result, indent=1, allow_nan=True), encoding="utf-8")
+    print(f"wrote {path}")
     return 0
 
 
