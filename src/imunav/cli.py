@@ -98,6 +98,56 @@ def _cmd_simulate(args: argparse.Namespace, out: TextIO) -> int:
     return 0
 
 
+def _cmd_noise(args: argparse.Namespace, out: TextIO) -> int:
+    from imunav.noise import analyse, write_kalibr_yaml
+
+    log = _read(args)
+    if args.static:
+        log = _cut(log, args.static)
+    result = analyse(log)
+    print(f"noise      {len(log)} samples, {result.duration_s:.0f} s at {result.rate_hz:.6g} Hz", file=out)
+    for sensor, axes, units in (
+        ("gyro", result.gyro, ("rad/s/√Hz", "rad/s²/√Hz", "rad/s")),
+        ("accel", result.accel, ("m/s²/√Hz", "m/s³/√Hz", "m/s²")),
+    ):
+        for j, a in enumerate(axes):
+            flags = (
+                ""
+                if all(a.found.values())
+                else "  (bound: " + ", ".join(k for k, v in a.found.items() if not v) + ")"
+            )
+            print(
+                f"{sensor:5s} {'xyz'[j]}    N {a.white:.4g} {units[0]}   K {a.random_walk:.4g} {units[1]}"
+                f"   B {a.bias_instability:.3g} {units[2]} at {a.tau_bias_instability_s:.3g} s{flags}",
+                file=out,
+            )
+    for note in result.notes:
+        print(f"note       {note}", file=out)
+    path = write_kalibr_yaml(args.output, result)
+    print(f"wrote      {path}", file=out)
+    if args.plot:
+        from imunav.report.noise_plot import plot_allan
+
+        for png in plot_allan(result, args.plot):
+            print(f"wrote      {png}", file=out)
+    return 0
+
+
+def _cut(log: Any, window: tuple[float, float]) -> Any:
+    """The samples of ``log`` with ``start <= t_s - t_s[0] <= end`` (the static part to analyse)."""
+    import numpy as np
+
+    from imunav.records import ImuLog
+
+    t = np.asarray(log.t_s) - float(log.t_s[0])
+    keep = (t >= window[0]) & (t <= window[1])
+    if int(keep.sum()) < 100:
+        raise SettingsError(
+            f"--static {window[0]:g}:{window[1]:g} keeps {int(keep.sum())} samples (need >= 100)"
+        )
+    return ImuLog(log.t_s[keep], log.gyro_b_radps[keep], log.accel_b_mps2[keep], dict(log.meta))
+
+
 def _trajectory_file(path: str) -> Any:
     """A trajectory file written by imunav (TUM or csv) as a Trajectory (velocity by differences)."""
     import numpy as np
@@ -235,9 +285,31 @@ def build_parser() -> argparse.ArgumentParser:
     try:
         from imunav.sim import SCENARIOS
 
-        p.epilog = "scenarios: " + ", ".join(SCENARIOS)
+        p.epilog = "scenarios:\n" + "\n".join(
+            f"  {name:20s} {e.description}" for name, e in SCENARIOS.items()
+        )
+        p.formatter_class = argparse.RawDescriptionHelpFormatter
     except ImportError:  # pragma: no cover - the simulator ships with the package
         pass
+
+    p = sub.add_parser(
+        "noise",
+        help="IMU noise densities and random walks from a static log (Allan deviation, Kalibr imu.yaml)",
+        description="Overlapping Allan deviation of every axis of a static log; white-noise density "
+        "(-1/2 slope, at 1 s), bias random walk (+1/2 slope, at 3 s) and bias instability (minimum / 0.664). "
+        "Writes Kalibr's imu.yaml keys (usable by Kalibr, OpenVINS, VINS).",
+    )
+    p.add_argument("input", help="static IMU log (hours long for the random walks)")
+    p.add_argument("-o", "--output", default="imu.yaml", help="Kalibr imu.yaml to write (default imu.yaml)")
+    p.add_argument("--plot", metavar="DIR", help="write allan_gyro.png and allan_accel.png into DIR")
+    p.add_argument(
+        "--static",
+        type=_parse_static,
+        metavar="START:END",
+        help="use only this part of the log, s from its start",
+    )
+    _add_input_options(p)
+    p.set_defaults(func=_cmd_noise)
 
     p = sub.add_parser(
         "evaluate",
