@@ -199,10 +199,14 @@ def _increments(
 ) -> tuple[FloatArray, FloatArray]:
     """Exact attitude and (mid-frame) velocity increments over ``(t_lo, t_hi]`` / dt, each (k, 3)."""
     dt = (t_hi - t_lo)[:, None]
-    rot_a, rot_b = motion.rotation(t_lo), motion.rotation(t_hi)
+    # consecutive intervals share their ends: evaluate the motion once per distinct time
+    t_all, where = np.unique(np.concatenate([t_lo, t_hi]), return_inverse=True)
+    rot_all, vel_all = motion.rotation(t_all), motion.velocity(t_all)
+    lo, hi = where[: t_lo.size], where[t_lo.size :]
+    rot_a, rot_b = rot_all[lo], rot_all[hi]
     dtheta = (rot_a.inv() * rot_b).as_rotvec()
     rot_mid = rot_a * Rotation.from_rotvec(0.5 * dtheta)
-    du_w = motion.velocity(t_hi) - motion.velocity(t_lo) + gravity_w * dt
+    du_w = vel_all[hi] - vel_all[lo] + gravity_w * dt
     dv = rot_mid.inv().apply(du_w)
     return np.asarray(dtheta / dt, dtype=np.float64), np.asarray(dv / dt, dtype=np.float64)
 

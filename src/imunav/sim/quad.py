@@ -139,10 +139,16 @@ class Quadrotor:
         """Attitude of the rotor frame ``rot_wr``: rotor z along the thrust (drag solved iteratively)."""
         t = np.atleast_1d(np.asarray(t_s, dtype=np.float64))
         gravity_w = np.array([0.0, 0.0, self.gravity_mps2])
-        force_w = self.path.acceleration(t) + gravity_w  # a_w - g_w
-        yaw = self.path.yaw_rad(t)
         mu = np.array([self.drag_per_s[0], self.drag_per_s[1], 0.0])
-        vel_w = self.path.velocity(t) if np.any(mu) else None
+        both = getattr(self.path, "derivatives", None)
+        if callable(both):  # one evaluation for yaw, velocity and acceleration
+            d = both(t, 2)
+            accel_w, yaw, vel = d[2][:, :3], d[0][:, 3], d[1][:, :3]
+        else:
+            accel_w, yaw = self.path.acceleration(t), self.path.yaw_rad(t)
+            vel = self.path.velocity(t) if np.any(mu) else None
+        force_w = accel_w + gravity_w  # a_w - g_w
+        vel_w = vel if np.any(mu) else None
         thrust = force_w
         for _ in range(_MAX_DRAG_ITERATIONS):
             roll_pitch = thrust_roll_pitch(thrust - gravity_w, yaw, self.gravity_mps2)
@@ -291,25 +297,28 @@ class SinesPath:
             path = cls(duration_s, amp, omega, phase, rest_s, fade_s)
         return path
 
-    def _eval(self, t_s: ArrayLike, order: int) -> FloatArray:
-        """Order-th derivative of ``envelope * q``, (n, 4) (x, y, z, yaw)."""
+    def derivatives(self, t_s: ArrayLike, order: int = 2) -> list[FloatArray]:
+        """Derivatives 0 .. ``order`` (<= 2) of ``envelope * q``, each (n, 4) (x, y, z, yaw).
+
+        One evaluation of the sines for all orders (what :class:`Quadrotor` needs per call).
+        """
         t = np.atleast_1d(np.asarray(t_s, dtype=np.float64))
         e = septic_ramp((t - self.rest_s) / self.fade_s)
-        env = [e[0], e[1] / self.fade_s, e[2] / self.fade_s**2]
+        env = [e[0][:, None], e[1][:, None] / self.fade_s, e[2][:, None] / self.fade_s**2]
         q = [np.zeros((t.size, 4)) for _ in range(order + 1)]
         for amp, omega, phase in zip(self.amp, self.omega, self.phase, strict=True):
             arg = t[:, None] * omega + phase
-            s, c = np.sin(arg), np.cos(arg)
+            s = np.sin(arg)
             q[0] += amp * s
             if order >= 1:
-                q[1] += amp * omega * c
+                q[1] += (amp * omega) * np.cos(arg)
             if order >= 2:
-                q[2] += -amp * omega**2 * s
-        # Leibniz: (e q)^(n) = sum_i C(n, i) e^(i) q^(n - i)
-        out = np.zeros((t.size, 4))
-        for i in range(order + 1):
-            out += math.comb(order, i) * env[i][:, None] * q[order - i]
-        return out
+                q[2] -= (amp * omega**2) * s
+        # Leibniz: (e q)^(k) = sum_i C(k, i) e^(i) q^(k - i)
+        return [sum(math.comb(k, i) * env[i] * q[k - i] for i in range(k + 1)) for k in range(order + 1)]
+
+    def _eval(self, t_s: ArrayLike, order: int) -> FloatArray:
+        return np.asarray(self.derivatives(t_s, order)[order], dtype=np.float64)
 
     def position(self, t_s: ArrayLike) -> FloatArray:
         """CoM position, m, (n, 3); the origin until ``rest_s``."""
