@@ -229,3 +229,19 @@ def test_bad_flight_arguments() -> None:
         quad_legs_minjerk(legs=0)
     with pytest.raises(SettingsError, match="SinesPath"):
         SinesPath(10.0, np.zeros((2, 3)), np.zeros((2, 3)), np.zeros((2, 3)))
+
+
+def test_minjerk_acceleration_peaks_look_like_rest_to_the_sensors() -> None:
+    # The failure mode: at the acceleration peaks the jerk is zero, so the tilt is
+    # constant (gyro reads ~0) and |f| = sqrt(g^2 + a^2) stays within ~1 % of g.
+    log, _truth = simulate("quad-minjerk", errors=CLEAN, seed=0, rate_hz=200.0)
+    motion = quad_minjerk(seed=0)
+    p = motion.params
+    peak_t = 2.0 + (0.5 - math.sqrt(3.0) / 6.0) * p["move_s"]
+    k = int(np.argmin(np.abs(log.t_s - peak_t)))
+    rate = np.linalg.norm(log.gyro_b_radps, axis=1)
+    assert rate[k] < 0.02 * rate.max()
+    a_peak = 10 * math.sqrt(3) / 3 * p["distance_m"] / p["move_s"] ** 2
+    f = float(np.linalg.norm(log.accel_b_mps2[k]))
+    assert f == pytest.approx(math.hypot(G, a_peak), rel=1e-4)
+    assert abs(f - G) / G < 0.015
