@@ -315,7 +315,13 @@ class SinesPath:
             if order >= 2:
                 q[2] -= (amp * omega**2) * s
         # Leibniz: (e q)^(k) = sum_i C(k, i) e^(i) q^(k - i)
-        return [sum(math.comb(k, i) * env[i] * q[k - i] for i in range(k + 1)) for k in range(order + 1)]
+        out: list[FloatArray] = []
+        for k in range(order + 1):
+            total = np.zeros((t.size, 4))
+            for i in range(k + 1):
+                total += math.comb(k, i) * env[i] * q[k - i]
+            out.append(total)
+        return out
 
     def _eval(self, t_s: ArrayLike, order: int) -> FloatArray:
         return np.asarray(self.derivatives(t_s, order)[order], dtype=np.float64)
