@@ -185,7 +185,6 @@ def test_bad_inputs() -> None:
 
 def test_cli_noise_writes_kalibr_yaml_and_plots(tmp_path: Path) -> None:
     from imunav import sim
-
     from imunav.writers import write_euroc_imu
 
     log, _truth = sim.simulate("hover-still", duration_s=300.0, seed=4)  # MEMS errors, 100 Hz

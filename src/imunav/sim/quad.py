@@ -15,7 +15,8 @@ Martin and Salaün 2010, Svacha et al. 2017), the rotor-plane components of the 
 
 so the thrust direction is ``a_w - g_w - d_w``; it depends on the attitude through ``v_r``, and a
 fixed-point iteration (each step shrinks the error by about ``mu |v| / g``: 0.2 at 7 m/s with mu =
-0.3) converges to rounding in about 10 steps (at most 30 are taken). Yaw is the path's yaw (``rot_wr = Rz(yaw) Ry(pitch) Rx(roll)``).
+0.3) converges to rounding in about 10 steps (at most 30 are taken). Yaw is the path's yaw
+(``rot_wr = Rz(yaw) Ry(pitch) Rx(roll)``).
 
 The IMU is mounted at a lever arm ``r_b`` from the CoM (IMU frame) and its axes are rotated from the
 rotor axes by ``rot_br`` (``x_b = rot_br x_r``), so ``rot_wb = rot_wr rot_br^T``. The generator
