@@ -1,0 +1,458 @@
+"""15-state error-state Kalman filter (ESKF) with gated rest updates and an RTS smoother.
+
+Nominal state: pos_w, vel_w, quat_wb (w, x, y, z), gyro_bias_b, accel_bias_b; world z up.
+Error state (15): dp_w, dv_w, dtheta_w (a small rotation in the WORLD frame:
+``rot_wb_true = Exp(dtheta_w) rot_wb``), dbg_b, dba_b. The maths is in
+:mod:`imunav.kalman.eskf_kernels` (scalar numba steps that a fused pipeline loop can inline) and
+:mod:`imunav.kalman.eskf_batch` (epoch logic, batch loop, smoother backward pass); this module
+holds the settings, the initial state and the array-level wrappers.
+
+Updates (all 3-D, chi-square gated on the normalised innovation squared NIS = y^T S^-1 y against
+the quantile of chi2 with 3 degrees of freedom at the given probability; 0.999 -> 16.27):
+
+* at a rest candidate (every sample of a covariance block flagged by the caller's detector):
+  zero velocity (the gate that rejects a false rest); then zero angular rate (block-mean gyro
+  = bias), gravity direction (block-mean specific force = rot_wb^T g + ba: roll, pitch and,
+  once the body has yawed or tilted, the horizontal accelerometer bias) and optional position
+  hold. The rest updates use block means over the covariance period.
+* in motion (optional): gravity direction with acceleration rejection: only when
+  | |f| - g | <= ``accel_rejection_mps2`` and the innovation passes its own gate.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+from typing import Any, NamedTuple
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+from scipy.stats import chi2
+
+from imunav.errors import SettingsError
+from imunav.frames import euler_to_quat_wxyz
+from imunav.kalman.eskf_batch import eskf_kernel, eskf_rts_backward
+from imunav.kalman.eskf_kernels import (
+    C_P,
+    C_PHI,
+    COV_LAYERS,
+    ERR_SIZE,
+    N_AUX_REJECTED,
+    N_BG,
+    N_EPOCHS,
+    N_GRAV_ACCEPTED,
+    N_GRAV_REJECTED,
+    N_QUAT,
+    N_REST_ACCEPTED,
+    N_REST_FORCED,
+    N_REST_REJECTED,
+    NOM_SIZE,
+    P_ACCEL_PSD,
+    P_ACCEL_REJECT,
+    P_ACCEL_RW_PSD,
+    P_COV_PERIOD,
+    P_FORCE_AFTER_S,
+    P_GATE_AUX,
+    P_GATE_MOTION,
+    P_GATE_REST,
+    P_GRAV_FLOOR_VAR,
+    P_GRAV_MOTION_VAR,
+    P_GRAVITY,
+    P_GYRO_PSD,
+    P_GYRO_RW_PSD,
+    P_HOLD_VAR,
+    P_USE_HOLD,
+    P_USE_MOTION_GRAVITY,
+    P_USE_REST_GRAVITY,
+    P_USE_ZERO_RATE,
+    P_ZERO_RATE_FLOOR_VAR,
+    P_ZUPT_VAR,
+    PARAM_SIZE,
+    X_ATT,
+    X_BA,
+    X_BG,
+    X_POS,
+    X_VEL,
+)
+from imunav.records import BoolArray, Calibration, FloatArray
+
+__all__ = [
+    "EskfOutput",
+    "EskfSettings",
+    "EskfSmoothed",
+    "EskfState",
+    "eskf_filter",
+    "eskf_smooth",
+    "initial_state",
+    "params_array",
+    "settings_from_calibration",
+    "settings_from_kalibr",
+]
+
+
+@dataclass(frozen=True)
+class EskfSettings:
+    """Error-state filter settings (SI; densities per sqrt(Hz), random walks per sqrt(s)).
+
+    Attributes
+    ----------
+    gyro_noise_radps_per_sqrt_hz, accel_noise_mps2_per_sqrt_hz : float
+        White-noise densities (Kalibr ``*_noise_density``); std per sample = density * sqrt(fs).
+    gyro_bias_rw_radps_per_sqrt_s, accel_bias_rw_mps2_per_sqrt_s : float
+        Bias random-walk densities (Kalibr ``*_random_walk``).
+    accel_bias_std_mps2 : float
+        Prior std of the accelerometer bias left after levelling (it hides in the levelled tilt).
+    zupt_std_mps : float
+        Std of the zero-velocity measurement.
+    zero_rate_floor_radps, gravity_floor_mps2 : float
+        Added (in quadrature) to the block-mean noise of the zero-rate / rest-gravity updates.
+    gravity_motion_std_mps2 : float
+        Std of the gravity measurement in motion.
+    position_hold : bool
+        Hold the position of a rest run (from its first accepted block) while it lasts.
+    position_hold_std_m : float
+    gate_probability : float
+        Chi-square probability of the zero-velocity gate (3 dof) that accepts a rest candidate.
+    aux_gate_probability, motion_gate_probability : float
+        Same for the other rest updates and for gravity aiding in motion.
+    rest_force_after_s : float
+        A candidate run rejected continuously this long is accepted ungated (``inf``: never).
+    cov_period_s : float
+        Covariance epoch period (0: every sample); the updates run at the epochs.
+    zero_rate, rest_gravity, motion_gravity : bool
+        Enable the zero-rate and rest-gravity updates and gravity aiding in motion.
+    accel_rejection_mps2 : float
+        Gravity aiding in motion only when | |f| - g | is at most this.
+    """
+
+    gyro_noise_radps_per_sqrt_hz: float = 2e-4
+    accel_noise_mps2_per_sqrt_hz: float = 2e-3
+    gyro_bias_rw_radps_per_sqrt_s: float = 1e-5
+    accel_bias_rw_mps2_per_sqrt_s: float = 1e-4
+    accel_bias_std_mps2: float = 0.05
+    zupt_std_mps: float = 0.01
+    zero_rate_floor_radps: float = 1e-4
+    gravity_floor_mps2: float = 0.005
+    gravity_motion_std_mps2: float = 0.5
+    position_hold: bool = False
+    position_hold_std_m: float = 0.002
+    gate_probability: float = 0.999
+    aux_gate_probability: float = 0.9999
+    motion_gate_probability: float = 0.99
+    rest_force_after_s: float = 1.0
+    cov_period_s: float = 0.05
+    zero_rate: bool = True
+    rest_gravity: bool = True
+    motion_gravity: bool = False
+    accel_rejection_mps2: float = 0.1
+
+    def __post_init__(self) -> None:
+        for name in (
+            "gyro_noise_radps_per_sqrt_hz",
+            "accel_noise_mps2_per_sqrt_hz",
+            "zupt_std_mps",
+            "gravity_motion_std_mps2",
+            "position_hold_std_m",
+        ):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise SettingsError(f"{name} must be finite and > 0, got {value!r}")
+        for name in (
+            "gyro_bias_rw_radps_per_sqrt_s",
+            "accel_bias_rw_mps2_per_sqrt_s",
+            "accel_bias_std_mps2",
+            "zero_rate_floor_radps",
+            "gravity_floor_mps2",
+            "cov_period_s",
+            "accel_rejection_mps2",
+        ):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise SettingsError(f"{name} must be finite and >= 0, got {value!r}")
+        for name in ("gate_probability", "aux_gate_probability", "motion_gate_probability"):
+            value = getattr(self, name)
+            if not 0.0 < value < 1.0:
+                raise SettingsError(f"{name} must be in (0, 1), got {value!r}")
+        if not self.rest_force_after_s >= 0.0:
+            raise SettingsError(f"rest_force_after_s must be >= 0, got {self.rest_force_after_s!r}")
+
+
+def settings_from_calibration(calib: Calibration, base: EskfSettings = EskfSettings()) -> EskfSettings:
+    """``base`` with the white-noise densities of the static segment.
+
+    A white noise of variance sigma^2 sampled at fs has density sigma / sqrt(fs) (per sqrt(Hz));
+    fs is the static segment's mean rate, sigma^2 the mean of the per-axis variances.
+    """
+    fs = (calib.n_samples - 1) / (calib.stop_s - calib.start_s)
+    return replace(
+        base,
+        gyro_noise_radps_per_sqrt_hz=math.sqrt(float(np.mean(calib.gyro_var_b)) / fs),
+        accel_noise_mps2_per_sqrt_hz=math.sqrt(float(np.mean(calib.accel_var_b)) / fs),
+    )
+
+
+_KALIBR_KEYS = {
+    "gyroscope_noise_density": "gyro_noise_radps_per_sqrt_hz",
+    "gyroscope_random_walk": "gyro_bias_rw_radps_per_sqrt_s",
+    "accelerometer_noise_density": "accel_noise_mps2_per_sqrt_hz",
+    "accelerometer_random_walk": "accel_bias_rw_mps2_per_sqrt_s",
+}
+
+
+def settings_from_kalibr(imu: Mapping[str, Any], base: EskfSettings = EskfSettings()) -> EskfSettings:
+    """``base`` with the noise of a Kalibr IMU description (the dict of an ``imu.yaml``).
+
+    Keys ``gyroscope_noise_density`` (rad/s/sqrt(Hz)), ``gyroscope_random_walk`` (rad/s^2/sqrt(Hz)),
+    ``accelerometer_noise_density`` (m/s^2/sqrt(Hz)), ``accelerometer_random_walk``
+    (m/s^3/sqrt(Hz)); all four are required.
+    """
+    missing = [key for key in _KALIBR_KEYS if key not in imu]
+    if missing:
+        raise SettingsError(f"Kalibr IMU description lacks {missing}; got keys {sorted(imu)}")
+    try:
+        values = {field: float(imu[key]) for key, field in _KALIBR_KEYS.items()}
+    except (TypeError, ValueError) as err:
+        raise SettingsError(f"Kalibr IMU noise values must be numbers: {err}") from err
+    return replace(base, **values)
+
+
+def params_array(settings: EskfSettings, gravity_mps2: float) -> FloatArray:
+    """The settings as the numbers the kernels read (indices ``P_*`` of eskf_kernels)."""
+    p = np.zeros(PARAM_SIZE)
+    p[P_COV_PERIOD] = settings.cov_period_s
+    p[P_GRAVITY] = gravity_mps2
+    p[P_GYRO_PSD] = settings.gyro_noise_radps_per_sqrt_hz**2
+    p[P_ACCEL_PSD] = settings.accel_noise_mps2_per_sqrt_hz**2
+    p[P_GYRO_RW_PSD] = settings.gyro_bias_rw_radps_per_sqrt_s**2
+    p[P_ACCEL_RW_PSD] = settings.accel_bias_rw_mps2_per_sqrt_s**2
+    p[P_ZUPT_VAR] = settings.zupt_std_mps**2
+    p[P_ZERO_RATE_FLOOR_VAR] = settings.zero_rate_floor_radps**2
+    p[P_GRAV_FLOOR_VAR] = settings.gravity_floor_mps2**2
+    p[P_GRAV_MOTION_VAR] = settings.gravity_motion_std_mps2**2
+    p[P_HOLD_VAR] = settings.position_hold_std_m**2
+    p[P_GATE_REST] = float(chi2.ppf(settings.gate_probability, 3))
+    p[P_GATE_AUX] = float(chi2.ppf(settings.aux_gate_probability, 3))
+    p[P_GATE_MOTION] = float(chi2.ppf(settings.motion_gate_probability, 3))
+    p[P_ACCEL_REJECT] = settings.accel_rejection_mps2
+    p[P_FORCE_AFTER_S] = settings.rest_force_after_s
+    p[P_USE_ZERO_RATE] = float(settings.zero_rate)
+    p[P_USE_REST_GRAVITY] = float(settings.rest_gravity)
+    p[P_USE_HOLD] = float(settings.position_hold)
+    p[P_USE_MOTION_GRAVITY] = float(settings.motion_gravity)
+    return p
+
+
+class EskfState(NamedTuple):
+    """The filter state the kernels update in place: ``nom`` (NOM_SIZE,), ``cov`` (5, 15, 15)."""
+
+    nom: FloatArray
+    cov: FloatArray
+
+    def copy(self) -> EskfState:
+        """An independent copy."""
+        return EskfState(self.nom.copy(), self.cov.copy())
+
+    def counters(self) -> dict[str, int]:
+        """Covariance epochs and accepted / rejected / forced update counts."""
+        names = {
+            "epochs": N_EPOCHS,
+            "rest_accepted": N_REST_ACCEPTED,
+            "rest_rejected": N_REST_REJECTED,
+            "rest_forced": N_REST_FORCED,
+            "aux_rejected": N_AUX_REJECTED,
+            "motion_gravity_accepted": N_GRAV_ACCEPTED,
+            "motion_gravity_rejected": N_GRAV_REJECTED,
+        }
+        return {key: int(self.nom[i]) for key, i in names.items()}
+
+
+#: Prior std of the quantities fixed by convention at the start (position, velocity at rest,
+#: yaw = 0); tiny instead of 0 so the smoother's predicted covariances stay invertible.
+_TINY_STD = 1e-6
+
+
+def initial_state(calib: Calibration, settings: EskfSettings) -> EskfState:
+    """State before the first sample: at the origin, at rest, levelled attitude, gyro bias mu_0.
+
+    P0 (diagonal): position, velocity and yaw tiny; roll/pitch from the accelerometer bias prior
+    and the static mean's noise, ((ba_std^2 + mean(accel_var)/n) / g^2); gyro bias var/n per
+    axis; accelerometer bias ba_std^2. The rest updates on the static segment then correlate
+    tilt and accelerometer bias.
+    """
+    nom = np.zeros(NOM_SIZE)
+    nom[N_QUAT : N_QUAT + 4] = euler_to_quat_wxyz(calib.euler0_rad)
+    nom[N_BG : N_BG + 3] = calib.gyro_bias_b_radps
+    cov = np.zeros((COV_LAYERS, ERR_SIZE, ERR_SIZE))
+    cov[C_PHI] = np.eye(ERR_SIZE)
+    tilt_var = (settings.accel_bias_std_mps2**2 + float(np.mean(calib.accel_var_b)) / calib.n_samples) / (
+        calib.gravity_mps2**2
+    )
+    diag = np.empty(ERR_SIZE)
+    diag[X_POS : X_POS + 3] = _TINY_STD**2
+    diag[X_VEL : X_VEL + 3] = _TINY_STD**2
+    diag[X_ATT : X_ATT + 3] = (tilt_var, tilt_var, _TINY_STD**2)
+    diag[X_BG : X_BG + 3] = np.maximum(calib.gyro_var_b / calib.n_samples, _TINY_STD**2)
+    diag[X_BA : X_BA + 3] = max(settings.accel_bias_std_mps2**2, _TINY_STD**2)
+    cov[C_P] = np.diag(diag)
+    return EskfState(nom, cov)
+
+
+class EskfOutput(NamedTuple):
+    """Per-sample filter output, each (n, 3) unless said: world frame, SI.
+
+    ``euler_rad`` (roll, pitch, yaw) of rot_wb = Rz Ry Rx; ``pos_std_m`` / ``vel_std_mps`` per
+    axis from the covariance of the last epoch; ``rest_flag`` (n,) int8: 0 not a candidate, 1
+    accepted, 2 rejected, 3 forced, 4 candidate not yet decided; ``state`` the final state.
+    """
+
+    pos_w_m: FloatArray
+    vel_w_mps: FloatArray
+    euler_rad: FloatArray
+    gyro_bias_b_radps: FloatArray
+    accel_bias_b_mps2: FloatArray
+    pos_std_m: FloatArray
+    vel_std_mps: FloatArray
+    rest_flag: np.ndarray[Any, np.dtype[np.int8]]
+    state: EskfState
+
+
+def _store_capacity(t_s: FloatArray, period_s: float) -> int:
+    n = t_s.size
+    if n < 2:
+        return n + 1
+    max_dt = float(np.max(np.diff(t_s)))
+    step = period_s - 0.5 * max_dt
+    if step <= 0.0:
+        return n + 1
+    return min(n + 1, int((t_s[-1] - t_s[0]) / step) + 3)
+
+
+def _run(
+    t_s: FloatArray,
+    gyro_b: FloatArray,
+    accel_b: FloatArray,
+    rest_candidate: BoolArray,
+    params: FloatArray,
+    state: EskfState,
+    capacity: int,
+) -> tuple[EskfOutput, tuple[Any, ...]]:
+    n = t_s.size
+    for name, arr in (("gyro_b", gyro_b), ("accel_b", accel_b)):
+        if arr.shape != (n, 3):
+            raise ValueError(f"expected {name} of shape ({n}, 3), got {arr.shape}")
+    if rest_candidate.shape != (n,):
+        raise ValueError(f"expected rest_candidate of shape ({n},), got {rest_candidate.shape}")
+    outs = [np.empty((n, 3)) for _ in range(7)]
+    flag = np.empty(n, dtype=np.int8)
+    store = (
+        np.zeros(capacity, dtype=np.int64),
+        np.zeros((capacity, ERR_SIZE, ERR_SIZE)),
+        np.zeros((capacity, ERR_SIZE, ERR_SIZE)),
+        np.zeros((capacity, ERR_SIZE, ERR_SIZE)),
+        np.zeros((capacity, ERR_SIZE)),
+    )
+    eskf_kernel(
+        np.ascontiguousarray(t_s, dtype=np.float64),
+        np.ascontiguousarray(gyro_b, dtype=np.float64),
+        np.ascontiguousarray(accel_b, dtype=np.float64),
+        np.ascontiguousarray(rest_candidate, dtype=np.bool_),
+        params,
+        state.nom,
+        state.cov,
+        *outs,
+        flag,
+        *store,
+    )
+    return EskfOutput(*outs, flag, state), store
+
+
+def eskf_filter(
+    t_s: FloatArray,
+    gyro_b: FloatArray,
+    accel_b: FloatArray,
+    rest_candidate: BoolArray,
+    calib: Calibration,
+    settings: EskfSettings = EskfSettings(),
+    *,
+    state: EskfState | None = None,
+) -> EskfOutput:
+    """Run the causal filter over raw readings (n, 3) with a rest-candidate mask (n,).
+
+    ``state`` (from a previous call's ``output.state``) continues a log chunk by chunk with the
+    same numbers as one call; it is not modified (a copy is advanced).
+    """
+    st = initial_state(calib, settings) if state is None else state.copy()
+    out, _store = _run(
+        t_s, gyro_b, accel_b, rest_candidate, params_array(settings, calib.gravity_mps2), st, 0
+    )
+    return out
+
+
+class EskfSmoothed(NamedTuple):
+    """Smoothed per-sample pos_w_m, vel_w_mps, euler_rad, biases (n, 3) and their std per axis."""
+
+    pos_w_m: FloatArray
+    vel_w_mps: FloatArray
+    euler_rad: FloatArray
+    gyro_bias_b_radps: FloatArray
+    accel_bias_b_mps2: FloatArray
+    pos_std_m: FloatArray
+    vel_std_mps: FloatArray
+    filtered: EskfOutput
+
+
+def eskf_smooth(
+    t_s: FloatArray,
+    gyro_b: FloatArray,
+    accel_b: FloatArray,
+    rest_candidate: BoolArray,
+    calib: Calibration,
+    settings: EskfSettings = EskfSettings(),
+) -> EskfSmoothed:
+    """Filter forward, then RTS-smooth offline (a whole log from the initial state).
+
+    The forward pass stores, at the covariance epochs only, Phi, P before and after the updates
+    and the injected correction (4 x 15 x 15 + 15 floats per epoch, ~5.5 kB). The backward pass
+    gives the smoothed correction of the filtered nominal at each epoch; between epochs it is
+    interpolated linearly in time (from the correction at epoch e to the correction of the
+    prediction just before epoch e+1, ``corr_{e+1} + dx_{e+1}``) and applied to the filtered
+    nominal: p + dp, v + dv, Exp(dtheta_w) rot_wb, biases + dbias.
+    """
+    params = params_array(settings, calib.gravity_mps2)
+    st = initial_state(calib, settings)
+    t = np.ascontiguousarray(t_s, dtype=np.float64)
+    out, store = _run(
+        t, gyro_b, accel_b, rest_candidate, params, st, _store_capacity(t, settings.cov_period_s)
+    )
+    store_k, store_phi, store_pp, store_pf, store_dx = store
+    m = int(st.nom[N_EPOCHS]) + 1
+    if m > store_k.size:
+        raise RuntimeError(f"epoch store too small: {m} epochs, room for {store_k.size}")
+    corr = np.zeros((m, ERR_SIZE))
+    std = np.zeros((m, ERR_SIZE))
+    if m > 0:
+        eskf_rts_backward(store_phi, store_pp, store_pf, store_dx, m, corr, std)
+    ks = store_k[:m]
+    n = t.size
+    idx = np.arange(n)
+    e = np.clip(np.searchsorted(ks, idx, side="right") - 1, 0, m - 1)
+    nxt = np.minimum(e + 1, m - 1)
+    at_epoch = (ks[e] == idx) | (e == m - 1)
+    t_e = t[ks[e]]
+    t_n = t[ks[nxt]]
+    span = np.where(t_n > t_e, t_n - t_e, 1.0)
+    frac = np.where(at_epoch, 0.0, (t - t_e) / span)[:, None]
+    c = (1.0 - frac) * corr[e] + frac * (corr[nxt] + store_dx[nxt])
+    s = (1.0 - frac) * std[e] + frac * std[nxt]
+    rot = Rotation.from_rotvec(c[:, X_ATT : X_ATT + 3]) * Rotation.from_euler("ZYX", out.euler_rad[:, ::-1])
+    return EskfSmoothed(
+        out.pos_w_m + c[:, X_POS : X_POS + 3],
+        out.vel_w_mps + c[:, X_VEL : X_VEL + 3],
+        np.asarray(rot.as_euler("ZYX")[:, ::-1], dtype=np.float64),
+        out.gyro_bias_b_radps + c[:, X_BG : X_BG + 3],
+        out.accel_bias_b_mps2 + c[:, X_BA : X_BA + 3],
+        s[:, X_POS : X_POS + 3],
+        s[:, X_VEL : X_VEL + 3],
+        out,
+    )

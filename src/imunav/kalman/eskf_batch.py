@@ -1,0 +1,330 @@
+"""Numba epoch logic, batch loop and RTS backward pass of the error-state filter.
+
+The per-sample maths is in :mod:`imunav.kalman.eskf_kernels`; this module composes it:
+:func:`eskf_epoch_updates` (the gated rest / gravity updates on the block means at a covariance
+epoch), :func:`eskf_kernel` (the batch loop, also the streaming entry point: state in, state out)
+and :func:`eskf_rts_backward` (the smoother's backward pass over the stored epochs).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from imunav._numba import kernel
+from imunav.kalman.eskf_kernels import (
+    C_P,
+    C_PHI,
+    ERR_SIZE,
+    N_AUX_REJECTED,
+    N_BA,
+    N_BG,
+    N_BLOCK_ACCEL,
+    N_BLOCK_GYRO,
+    N_BLOCK_N,
+    N_BLOCK_REST_N,
+    N_BLOCK_T,
+    N_EPOCHS,
+    N_GRAV_ACCEPTED,
+    N_GRAV_REJECTED,
+    N_HOLD_ACTIVE,
+    N_HOLD_POS,
+    N_LAST_NIS,
+    N_POS,
+    N_QUAT,
+    N_REJECTED_S,
+    N_REST_ACCEPTED,
+    N_REST_FORCED,
+    N_REST_REJECTED,
+    N_REST_STATUS,
+    N_SAMPLES,
+    N_STARTED,
+    N_VEL,
+    P_ACCEL_PSD,
+    P_ACCEL_REJECT,
+    P_FORCE_AFTER_S,
+    P_GATE_AUX,
+    P_GATE_MOTION,
+    P_GATE_REST,
+    P_GRAV_FLOOR_VAR,
+    P_GRAV_MOTION_VAR,
+    P_GRAVITY,
+    P_GYRO_PSD,
+    P_HOLD_VAR,
+    P_USE_HOLD,
+    P_USE_MOTION_GRAVITY,
+    P_USE_REST_GRAVITY,
+    P_USE_ZERO_RATE,
+    P_ZERO_RATE_FLOOR_VAR,
+    P_ZUPT_VAR,
+    REST_ACCEPTED,
+    REST_FORCED,
+    REST_NONE,
+    REST_PENDING,
+    REST_REJECTED,
+    X_ATT,
+    X_BA,
+    X_BG,
+    X_POS,
+    X_VEL,
+    eskf_predict,
+    eskf_propagate_covariance,
+    eskf_update_gravity,
+    eskf_update_position_hold,
+    eskf_update_zero_rate,
+    eskf_update_zero_velocity,
+    quat_mul,
+    quat_to_euler,
+)
+
+
+@kernel(inline="always")
+def eskf_epoch_updates(
+    nom: NDArray[np.float64], cov: NDArray[np.float64], params: NDArray[np.float64]
+) -> int:
+    """The updates of one covariance epoch from the block (the samples since the last epoch).
+
+    A block whose samples are all rest candidates is a rest candidate: the zero-velocity update
+    is gated (chi-square on the velocity innovation with the predicted covariance). Accepted:
+    zero-rate (block-mean gyro = bias), gravity direction (block-mean specific force) and, when
+    enabled, position hold follow, each gated by the auxiliary gate. Rejected: counted; a
+    candidate run rejected continuously for ``rest_force_after_s`` is then accepted ungated
+    (forced), as PX4 EKF2 resets after a fusion timeout. A block with no candidate sample may
+    use gravity aiding in motion when | |f| - g | is within the acceleration rejection limit and
+    the innovation passes the motion gate. Returns the REST_* code of the block; resets the block.
+    """
+    n = nom[N_BLOCK_N]
+    n_rest = nom[N_BLOCK_REST_N]
+    block_t = nom[N_BLOCK_T]
+    g = params[P_GRAVITY]
+    status = REST_NONE
+    inv_n = 1.0 / n if n > 0.0 else 0.0
+    mgx, mgy, mgz = nom[N_BLOCK_GYRO] * inv_n, nom[N_BLOCK_GYRO + 1] * inv_n, nom[N_BLOCK_GYRO + 2] * inv_n
+    mfx, mfy, mfz = nom[N_BLOCK_ACCEL] * inv_n, nom[N_BLOCK_ACCEL + 1] * inv_n, nom[N_BLOCK_ACCEL + 2] * inv_n
+    if n > 0.0 and n_rest == n and block_t > 0.0:
+        force = nom[N_REJECTED_S] >= params[P_FORCE_AFTER_S]
+        ok, nis = eskf_update_zero_velocity(nom, cov, params[P_ZUPT_VAR], params[P_GATE_REST], force)
+        nom[N_LAST_NIS] = nis
+        if ok:
+            if nis > params[P_GATE_REST]:
+                status = REST_FORCED
+                nom[N_REST_FORCED] += 1.0
+            else:
+                status = REST_ACCEPTED
+                nom[N_REST_ACCEPTED] += 1.0
+            nom[N_REJECTED_S] = 0.0
+            gate = params[P_GATE_AUX]
+            if params[P_USE_ZERO_RATE] > 0.0:
+                r = params[P_GYRO_PSD] / block_t + params[P_ZERO_RATE_FLOOR_VAR]
+                ok2, _nis = eskf_update_zero_rate(nom, cov, mgx, mgy, mgz, r, gate, force)
+                if not ok2:
+                    nom[N_AUX_REJECTED] += 1.0
+            if params[P_USE_REST_GRAVITY] > 0.0:
+                r = params[P_ACCEL_PSD] / block_t + params[P_GRAV_FLOOR_VAR]
+                ok2, _nis = eskf_update_gravity(nom, cov, mfx, mfy, mfz, g, r, gate, force)
+                if not ok2:
+                    nom[N_AUX_REJECTED] += 1.0
+            if params[P_USE_HOLD] > 0.0:
+                if nom[N_HOLD_ACTIVE] > 0.0:
+                    ok2, _nis = eskf_update_position_hold(
+                        nom,
+                        cov,
+                        nom[N_HOLD_POS],
+                        nom[N_HOLD_POS + 1],
+                        nom[N_HOLD_POS + 2],
+                        params[P_HOLD_VAR],
+                        gate,
+                        force,
+                    )
+                    if not ok2:
+                        nom[N_AUX_REJECTED] += 1.0
+                else:
+                    nom[N_HOLD_ACTIVE] = 1.0
+                    for i in range(3):
+                        nom[N_HOLD_POS + i] = nom[N_POS + i]
+        else:
+            status = REST_REJECTED
+            nom[N_REST_REJECTED] += 1.0
+            nom[N_REJECTED_S] += block_t
+            nom[N_HOLD_ACTIVE] = 0.0
+    else:
+        nom[N_REJECTED_S] = 0.0
+        nom[N_HOLD_ACTIVE] = 0.0
+        if n_rest == 0.0 and n > 0.0 and params[P_USE_MOTION_GRAVITY] > 0.0:
+            fnorm = math.sqrt(mfx * mfx + mfy * mfy + mfz * mfz)
+            if abs(fnorm - g) <= params[P_ACCEL_REJECT]:
+                ok, _nis = eskf_update_gravity(
+                    nom, cov, mfx, mfy, mfz, g, params[P_GRAV_MOTION_VAR], params[P_GATE_MOTION], False
+                )
+                if ok:
+                    nom[N_GRAV_ACCEPTED] += 1.0
+                else:
+                    nom[N_GRAV_REJECTED] += 1.0
+    nom[N_REST_STATUS] = float(status)
+    nom[N_BLOCK_N] = 0.0
+    nom[N_BLOCK_REST_N] = 0.0
+    nom[N_BLOCK_T] = 0.0
+    for i in range(3):
+        nom[N_BLOCK_GYRO + i] = 0.0
+        nom[N_BLOCK_ACCEL + i] = 0.0
+    return status
+
+
+@kernel(inline="always")
+def _quat_log_delta(
+    aw: float, ax: float, ay: float, az: float, bw: float, bx: float, by: float, bz: float
+) -> tuple[float, float, float]:
+    """Rotation vector v with q_a = Exp(v) q_b (world-frame difference of two attitudes)."""
+    dw, dx, dy, dz = quat_mul(aw, ax, ay, az, bw, -bx, -by, -bz)
+    if dw < 0.0:
+        dw, dx, dy, dz = -dw, -dx, -dy, -dz
+    s = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if s < 1e-12:
+        return 2.0 * dx, 2.0 * dy, 2.0 * dz
+    k = 2.0 * math.atan2(s, dw) / s
+    return k * dx, k * dy, k * dz
+
+
+@kernel
+def eskf_kernel(
+    t_s: NDArray[np.float64],
+    gyro_b: NDArray[np.float64],
+    accel_b: NDArray[np.float64],
+    rest_candidate: NDArray[np.bool_],
+    params: NDArray[np.float64],
+    nom: NDArray[np.float64],
+    cov: NDArray[np.float64],
+    pos_out: NDArray[np.float64],
+    vel_out: NDArray[np.float64],
+    euler_out: NDArray[np.float64],
+    gyro_bias_out: NDArray[np.float64],
+    accel_bias_out: NDArray[np.float64],
+    pos_std_out: NDArray[np.float64],
+    vel_std_out: NDArray[np.float64],
+    rest_flag_out: NDArray[np.int8],
+    store_k: NDArray[np.int64],
+    store_phi: NDArray[np.float64],
+    store_pp: NDArray[np.float64],
+    store_pf: NDArray[np.float64],
+    store_dx: NDArray[np.float64],
+) -> None:
+    """Run the filter over samples (raw readings), updating ``nom`` / ``cov`` in place.
+
+    Per sample k the outputs hold the state after sample k (and after the epoch's updates when
+    k closes a covariance epoch). ``pos_std_out`` / ``vel_std_out`` are the per-axis sqrt of the
+    diagonal of P at the last epoch. ``rest_flag_out[k]``: 0 not a candidate; for a candidate,
+    the decision of the last rest block of its run (1 accepted, 2 rejected, 3 forced) or 4 while
+    none has been made yet. The ``store_*`` arrays (length 0: not stored) receive, per epoch e
+    (e = 0 the initial state), the sample index, Phi since the previous epoch, P before and after
+    the updates and the total injected correction (15,) — what the RTS smoother needs.
+    """
+    n = t_s.shape[0]
+    capacity = store_k.shape[0]
+    p0 = np.empty(16)  # nominal (pos, vel, quat, bg, ba) before an epoch's updates
+    for k in range(n):
+        cand = bool(rest_candidate[k])
+        first = nom[N_STARTED] == 0.0
+        due = eskf_predict(
+            nom,
+            cov,
+            params,
+            t_s[k],
+            gyro_b[k, 0],
+            gyro_b[k, 1],
+            gyro_b[k, 2],
+            accel_b[k, 0],
+            accel_b[k, 1],
+            accel_b[k, 2],
+            cand,
+        )
+        if first and capacity > 0:
+            store_k[0] = int(nom[N_SAMPLES]) - 1
+            for i in range(ERR_SIZE):
+                store_dx[0, i] = 0.0
+                for j in range(ERR_SIZE):
+                    store_phi[0, i, j] = 1.0 if i == j else 0.0
+                    store_pp[0, i, j] = cov[C_P, i, j]
+                    store_pf[0, i, j] = cov[C_P, i, j]
+        status = int(nom[N_REST_STATUS])
+        if due:
+            e = int(nom[N_EPOCHS]) + 1
+            store = e < capacity
+            if store:
+                for i in range(ERR_SIZE):
+                    for j in range(ERR_SIZE):
+                        store_phi[e, i, j] = cov[C_PHI, i, j]
+            eskf_propagate_covariance(nom, cov)
+            if store:
+                for i in range(ERR_SIZE):
+                    for j in range(ERR_SIZE):
+                        store_pp[e, i, j] = cov[C_P, i, j]
+                for i in range(16):
+                    p0[i] = nom[N_POS + i]
+            status = eskf_epoch_updates(nom, cov, params)
+            if store:
+                store_k[e] = int(nom[N_SAMPLES]) - 1
+                for i in range(ERR_SIZE):
+                    for j in range(ERR_SIZE):
+                        store_pf[e, i, j] = cov[C_P, i, j]
+                for i in range(3):
+                    store_dx[e, X_POS + i] = nom[N_POS + i] - p0[i]
+                    store_dx[e, X_VEL + i] = nom[N_VEL + i] - p0[3 + i]
+                    store_dx[e, X_BG + i] = nom[N_BG + i] - p0[10 + i]
+                    store_dx[e, X_BA + i] = nom[N_BA + i] - p0[13 + i]
+                d0, d1, d2 = _quat_log_delta(
+                    nom[N_QUAT], nom[N_QUAT + 1], nom[N_QUAT + 2], nom[N_QUAT + 3], p0[6], p0[7], p0[8], p0[9]
+                )
+                store_dx[e, X_ATT], store_dx[e, X_ATT + 1], store_dx[e, X_ATT + 2] = d0, d1, d2
+        if not cand:
+            rest_flag_out[k] = REST_NONE
+        elif status == REST_NONE:
+            rest_flag_out[k] = REST_PENDING
+        else:
+            rest_flag_out[k] = status
+        roll, pitch, yaw = quat_to_euler(nom[N_QUAT], nom[N_QUAT + 1], nom[N_QUAT + 2], nom[N_QUAT + 3])
+        euler_out[k, 0], euler_out[k, 1], euler_out[k, 2] = roll, pitch, yaw
+        for i in range(3):
+            pos_out[k, i] = nom[N_POS + i]
+            vel_out[k, i] = nom[N_VEL + i]
+            gyro_bias_out[k, i] = nom[N_BG + i]
+            accel_bias_out[k, i] = nom[N_BA + i]
+            pos_std_out[k, i] = math.sqrt(max(cov[C_P, X_POS + i, X_POS + i], 0.0))
+            vel_std_out[k, i] = math.sqrt(max(cov[C_P, X_VEL + i, X_VEL + i], 0.0))
+
+
+@kernel
+def eskf_rts_backward(
+    store_phi: NDArray[np.float64],
+    store_pp: NDArray[np.float64],
+    store_pf: NDArray[np.float64],
+    store_dx: NDArray[np.float64],
+    m: int,
+    corr_out: NDArray[np.float64],
+    std_out: NDArray[np.float64],
+) -> None:
+    """Rauch-Tung-Striebel backward pass over m stored epochs in error-state form.
+
+    With C_e = P_f,e Phi_{e+1}^T P_p,{e+1}^-1, the smoothed correction of the filtered nominal at
+    epoch e is ``corr_e = C_e (corr_{e+1} + dx_{e+1})`` (dx: the correction the filter injected
+    at e+1; corr of the last epoch is 0) and ``P_s,e = P_f,e + C_e (P_s,{e+1} - P_p,{e+1}) C_e^T``.
+    Writes corr_out (m, 15) and std_out (m, 15) = sqrt(diag P_s).
+    """
+    ps = store_pf[m - 1].copy()
+    for i in range(ERR_SIZE):
+        corr_out[m - 1, i] = 0.0
+        std_out[m - 1, i] = math.sqrt(max(ps[i, i], 0.0))
+    for e in range(m - 2, -1, -1):
+        pf = store_pf[e]
+        pp = np.ascontiguousarray(store_pp[e + 1])
+        phi = store_phi[e + 1]
+        # C^T = P_p^-1 Phi P_f (both P symmetric)
+        ct = np.linalg.solve(pp, phi @ pf)
+        c = ct.T
+        d = corr_out[e + 1] + store_dx[e + 1]
+        corr_out[e] = c @ d
+        ps = pf + c @ (ps - pp) @ ct
+        ps = 0.5 * (ps + ps.T)
+        for i in range(ERR_SIZE):
+            std_out[e, i] = math.sqrt(max(ps[i, i], 0.0))

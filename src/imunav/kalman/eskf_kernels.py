@@ -1,0 +1,466 @@
+"""Numba scalar steps of the 15-state error-state Kalman filter (see :mod:`imunav.kalman.eskf`).
+
+Error state ``dx = (dp_w, dv_w, dtheta_w, dbg_b, dba_b)`` (15): the attitude error is a small
+rotation in the WORLD frame, ``rot_wb_true = Exp(dtheta_w) rot_wb_est`` (so yaw is component 2
+and the gravity update leaves it alone). Continuous model (f = accel - ba, w = gyro - bg)::
+
+    dp' = dv
+    dv' = -[rot_wb f]x dtheta - rot_wb dba + n_a
+    dtheta' = -rot_wb dbg + n_g
+    dbg' = n_bg,  dba' = n_ba
+
+Per IMU sample the nominal state is integrated (exact quaternion increment of the bias-corrected
+rate; specific force rotated at mid-interval; gravity removed; v_k = v_{k-1} + a_k dt, position by
+the trapezoid rule, as :mod:`imunav.strapdown`) and the per-sample transition
+``Phi_k = I + F_k dt`` (with the dt^2/2 terms of the trapezoid position) is multiplied into an
+accumulated ``Phi`` and the noise ``Q_k = diag(q) dt`` summed. At each covariance epoch (every
+``cov_period_s``) ``P <- Phi P Phi^T + (Phi Qs Phi^T + Qs) / 2`` (the trapezoid rule of the
+noise integral over the period; exact as the period -> 0), then the rest / gravity updates use
+the block means of the raw readings over the period. After each update the error is injected
+into the nominal state and reset to zero; the reset Jacobian is taken as I (its first-order
+term rotates P by half the injected attitude correction, negligible for the small corrections
+of an aided filter).
+
+State arrays, owned by the caller and updated in place (so a log can be chunked):
+
+``nom``  (NOM_SIZE,) float64: nominal state, block sums, counters (indices ``N_*`` below).
+``cov``  (COV_LAYERS, 15, 15) float64: ``cov[C_P]`` = P, ``cov[C_PHI]`` = accumulated Phi since
+         the last epoch, ``cov[C_H]``, ``cov[C_PHT]``, ``cov[C_W]`` scratch.
+``params`` (PARAM_SIZE,) float64: the settings as numbers (indices ``P_*``), see eskf.params_array.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from imunav._numba import kernel
+from imunav.kalman.kernels import fdiv
+
+# --- error-state indices
+X_POS, X_VEL, X_ATT, X_BG, X_BA = 0, 3, 6, 9, 12
+ERR_SIZE = 15
+
+# --- nominal state array
+N_T, N_STARTED = 0, 1
+N_POS, N_VEL, N_QUAT, N_BG, N_BA = 2, 5, 8, 12, 15
+N_EPOCH_T = 18  # time of the last covariance epoch, s
+N_BLOCK_N, N_BLOCK_REST_N, N_BLOCK_T = 19, 20, 21  # samples, rest candidates, sum of dt in the block
+N_BLOCK_GYRO, N_BLOCK_ACCEL = 22, 25  # sums of the raw gyro / accel readings over the block
+N_REST_STATUS = 28  # last rest decision of the current candidate run (REST_* codes)
+N_REJECTED_S = 29  # time the current candidate run has been rejected continuously, s
+N_HOLD_ACTIVE, N_HOLD_POS = 30, 31  # position held since the run's first accepted block
+N_EPOCHS, N_REST_ACCEPTED, N_REST_REJECTED, N_REST_FORCED = 34, 35, 36, 37
+N_GRAV_ACCEPTED, N_GRAV_REJECTED = 38, 39  # gravity aiding in motion
+N_AUX_REJECTED = 40  # zero-rate / rest-gravity / position-hold updates rejected by their gate
+N_LAST_NIS = 41  # NIS of the last zero-velocity candidate
+N_SAMPLES = 42  # samples processed (global index of the next sample)
+N_QSUM = 43  # (15,) accumulated diagonal noise since the last epoch
+NOM_SIZE = 58
+
+# --- covariance layers
+C_P, C_PHI, C_H, C_PHT, C_W = 0, 1, 2, 3, 4
+COV_LAYERS = 5
+
+# --- parameters
+P_COV_PERIOD = 0
+P_GRAVITY = 1
+P_GYRO_PSD, P_ACCEL_PSD, P_GYRO_RW_PSD, P_ACCEL_RW_PSD = 2, 3, 4, 5  # densities squared
+P_ZUPT_VAR, P_ZERO_RATE_FLOOR_VAR, P_GRAV_FLOOR_VAR, P_GRAV_MOTION_VAR, P_HOLD_VAR = 6, 7, 8, 9, 10
+P_GATE_REST, P_GATE_AUX, P_GATE_MOTION = 11, 12, 13  # chi-square quantiles, 3 degrees of freedom
+P_ACCEL_REJECT = 14  # | |f| - g | limit for gravity aiding in motion, m/s^2
+P_FORCE_AFTER_S = 15  # accept a candidate run rejected continuously this long
+P_USE_ZERO_RATE, P_USE_REST_GRAVITY, P_USE_HOLD, P_USE_MOTION_GRAVITY = 16, 17, 18, 19
+PARAM_SIZE = 20
+
+# --- rest flags per sample
+REST_NONE, REST_ACCEPTED, REST_REJECTED, REST_FORCED, REST_PENDING = 0, 1, 2, 3, 4
+
+
+@kernel(inline="always")
+def quat_mul(
+    w1: float, x1: float, y1: float, z1: float, w2: float, x2: float, y2: float, z2: float
+) -> tuple[float, float, float, float]:
+    """Hamilton product q1 * q2 of (w, x, y, z) quaternions."""
+    return (
+        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+    )
+
+
+@kernel(inline="always")
+def quat_exp(vx: float, vy: float, vz: float) -> tuple[float, float, float, float]:
+    """Unit quaternion of the rotation vector v (rad): (cos(|v|/2), sin(|v|/2) v/|v|)."""
+    a = math.sqrt(vx * vx + vy * vy + vz * vz)
+    if a < 1e-8:
+        s = 0.5 - a * a / 48.0
+        return 1.0 - a * a / 8.0, s * vx, s * vy, s * vz
+    s = math.sin(0.5 * a) / a
+    return math.cos(0.5 * a), s * vx, s * vy, s * vz
+
+
+@kernel(inline="always")
+def quat_to_matrix(
+    w: float, x: float, y: float, z: float
+) -> tuple[float, float, float, float, float, float, float, float, float]:
+    """Row-major elements of rot_wb of a unit quaternion (w, x, y, z)."""
+    return (
+        1.0 - 2.0 * (y * y + z * z),
+        2.0 * (x * y - w * z),
+        2.0 * (x * z + w * y),
+        2.0 * (x * y + w * z),
+        1.0 - 2.0 * (x * x + z * z),
+        2.0 * (y * z - w * x),
+        2.0 * (x * z - w * y),
+        2.0 * (y * z + w * x),
+        1.0 - 2.0 * (x * x + y * y),
+    )
+
+
+@kernel(inline="always")
+def quat_to_euler(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
+    """(roll, pitch, yaw) of rot_wb = Rz(yaw) Ry(pitch) Rx(roll), rad."""
+    r20 = 2.0 * (x * z - w * y)
+    r20 = min(1.0, max(-1.0, r20))
+    roll = math.atan2(2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y))
+    yaw = math.atan2(2.0 * (x * y + w * z), 1.0 - 2.0 * (y * y + z * z))
+    return roll, -math.asin(r20), yaw
+
+
+@kernel(inline="always")
+def eskf_predict(
+    nom: NDArray[np.float64],
+    cov: NDArray[np.float64],
+    params: NDArray[np.float64],
+    t: float,
+    gx: float,
+    gy: float,
+    gz: float,
+    ax: float,
+    ay: float,
+    az: float,
+    candidate: bool,
+) -> bool:
+    """One IMU sample: nominal integration, Phi / Q accumulation, block sums; in place.
+
+    ``(gx, gy, gz)`` raw gyro, rad/s, ``(ax, ay, az)`` raw specific force, m/s^2 (body), the
+    average over (t_prev, t]. ``candidate``: the caller's rest detector says "at rest" here.
+    The first sample of a fresh state only initialises the time. Returns True when a covariance
+    epoch is due (then call :func:`eskf_propagate_covariance` and :func:`eskf_epoch_updates`).
+    """
+    nom[N_BLOCK_N] += 1.0
+    if candidate:
+        nom[N_BLOCK_REST_N] += 1.0
+    nom[N_BLOCK_GYRO] += gx
+    nom[N_BLOCK_GYRO + 1] += gy
+    nom[N_BLOCK_GYRO + 2] += gz
+    nom[N_BLOCK_ACCEL] += ax
+    nom[N_BLOCK_ACCEL + 1] += ay
+    nom[N_BLOCK_ACCEL + 2] += az
+    nom[N_SAMPLES] += 1.0
+    if nom[N_STARTED] == 0.0:
+        nom[N_T] = t
+        nom[N_EPOCH_T] = t
+        nom[N_STARTED] = 1.0
+        return False
+    dt = t - nom[N_T]
+    nom[N_T] = t
+    nom[N_BLOCK_T] += dt
+    wx = gx - nom[N_BG]
+    wy = gy - nom[N_BG + 1]
+    wz = gz - nom[N_BG + 2]
+    fx = ax - nom[N_BA]
+    fy = ay - nom[N_BA + 1]
+    fz = az - nom[N_BA + 2]
+    qw, qx, qy, qz = nom[N_QUAT], nom[N_QUAT + 1], nom[N_QUAT + 2], nom[N_QUAT + 3]
+    hw, hx, hy, hz = quat_exp(0.5 * dt * wx, 0.5 * dt * wy, 0.5 * dt * wz)
+    mw, mx, my, mz = quat_mul(qw, qx, qy, qz, hw, hx, hy, hz)
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = quat_to_matrix(mw, mx, my, mz)
+    fwx = r00 * fx + r01 * fy + r02 * fz
+    fwy = r10 * fx + r11 * fy + r12 * fz
+    fwz = r20 * fx + r21 * fy + r22 * fz
+    # full-step attitude: q * Exp(w dt / 2) * Exp(w dt / 2) = q * Exp(w dt)
+    nw, nx, ny, nz = quat_mul(mw, mx, my, mz, hw, hx, hy, hz)
+    norm = math.sqrt(nw * nw + nx * nx + ny * ny + nz * nz)
+    nom[N_QUAT] = nw / norm
+    nom[N_QUAT + 1] = nx / norm
+    nom[N_QUAT + 2] = ny / norm
+    nom[N_QUAT + 3] = nz / norm
+    v0x, v0y, v0z = nom[N_VEL], nom[N_VEL + 1], nom[N_VEL + 2]
+    v1x = v0x + fwx * dt
+    v1y = v0y + fwy * dt
+    v1z = v0z + (fwz - params[P_GRAVITY]) * dt
+    nom[N_VEL], nom[N_VEL + 1], nom[N_VEL + 2] = v1x, v1y, v1z
+    nom[N_POS] += 0.5 * (v0x + v1x) * dt
+    nom[N_POS + 1] += 0.5 * (v0y + v1y) * dt
+    nom[N_POS + 2] += 0.5 * (v0z + v1z) * dt
+
+    # Phi <- Phi_k Phi. Rows of Phi for bg and ba stay unit rows; theta rows are nonzero only in
+    # columns 6..11, velocity rows in 3..14. A = -[f_w]x, R = rot_wb at mid-interval.
+    phi = cov[C_PHI]
+    h2 = 0.5 * dt * dt
+    for j in range(3, 15):
+        t0 = phi[6, j]
+        t1 = phi[7, j]
+        t2 = phi[8, j]
+        # A @ theta_col: -[f]x t = t x f
+        u0 = t1 * fwz - t2 * fwy
+        u1 = t2 * fwx - t0 * fwz
+        u2 = t0 * fwy - t1 * fwx
+        if j >= 12:  # - R ba_col, ba_col = e_(j-12)
+            c = j - 12
+            if c == 0:
+                u0 -= r00
+                u1 -= r10
+                u2 -= r20
+            elif c == 1:
+                u0 -= r01
+                u1 -= r11
+                u2 -= r21
+            else:
+                u0 -= r02
+                u1 -= r12
+                u2 -= r22
+        phi[0, j] += dt * phi[3, j] + h2 * u0
+        phi[1, j] += dt * phi[4, j] + h2 * u1
+        phi[2, j] += dt * phi[5, j] + h2 * u2
+        phi[3, j] += dt * u0
+        phi[4, j] += dt * u1
+        phi[5, j] += dt * u2
+    # theta rows: - R bg_col, bg_col = e_(j-9)
+    phi[6, 9] -= dt * r00
+    phi[7, 9] -= dt * r10
+    phi[8, 9] -= dt * r20
+    phi[6, 10] -= dt * r01
+    phi[7, 10] -= dt * r11
+    phi[8, 10] -= dt * r21
+    phi[6, 11] -= dt * r02
+    phi[7, 11] -= dt * r12
+    phi[8, 11] -= dt * r22
+    qa = params[P_ACCEL_PSD] * dt
+    qg = params[P_GYRO_PSD] * dt
+    qbg = params[P_GYRO_RW_PSD] * dt
+    qba = params[P_ACCEL_RW_PSD] * dt
+    for i in range(3):
+        nom[N_QSUM + X_VEL + i] += qa
+        nom[N_QSUM + X_ATT + i] += qg
+        nom[N_QSUM + X_BG + i] += qbg
+        nom[N_QSUM + X_BA + i] += qba
+    return nom[N_T] - nom[N_EPOCH_T] + 0.5 * dt >= params[P_COV_PERIOD]
+
+
+@kernel(inline="always")
+def eskf_propagate_covariance(nom: NDArray[np.float64], cov: NDArray[np.float64]) -> None:
+    """P <- Phi P Phi^T + (Phi Qs Phi^T + Qs) / 2 at a covariance epoch; reset Phi = I, Qs = 0."""
+    P = cov[C_P]
+    phi = cov[C_PHI]
+    W = cov[C_W]
+    # W = Phi (P + Qs / 2)
+    for i in range(ERR_SIZE):
+        for j in range(ERR_SIZE):
+            s = 0.0
+            for m in range(ERR_SIZE):
+                pm = P[m, j]
+                if m == j:
+                    pm += 0.5 * nom[N_QSUM + m]
+                s += phi[i, m] * pm
+            W[i, j] = s
+    # P = W Phi^T + Qs / 2
+    for i in range(ERR_SIZE):
+        for j in range(i, ERR_SIZE):
+            s = 0.0
+            for m in range(ERR_SIZE):
+                s += W[i, m] * phi[j, m]
+            P[i, j] = s
+    for i in range(ERR_SIZE):
+        P[i, i] += 0.5 * nom[N_QSUM + i]
+        for j in range(i + 1, ERR_SIZE):
+            P[j, i] = P[i, j]
+    for i in range(ERR_SIZE):
+        nom[N_QSUM + i] = 0.0
+        for j in range(ERR_SIZE):
+            phi[i, j] = 1.0 if i == j else 0.0
+    nom[N_EPOCH_T] = nom[N_T]
+    nom[N_EPOCHS] += 1.0
+
+
+@kernel(inline="always")
+def _inject(nom: NDArray[np.float64], dx: NDArray[np.float64]) -> None:
+    """Nominal <- nominal (+) dx: add p, v, biases; rotate the attitude by Exp(dtheta_w) on the left."""
+    for i in range(3):
+        nom[N_POS + i] += dx[X_POS + i]
+        nom[N_VEL + i] += dx[X_VEL + i]
+        nom[N_BG + i] += dx[X_BG + i]
+        nom[N_BA + i] += dx[X_BA + i]
+    ew, ex, ey, ez = quat_exp(dx[X_ATT], dx[X_ATT + 1], dx[X_ATT + 2])
+    qw, qx, qy, qz = quat_mul(ew, ex, ey, ez, nom[N_QUAT], nom[N_QUAT + 1], nom[N_QUAT + 2], nom[N_QUAT + 3])
+    norm = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    nom[N_QUAT] = qw / norm
+    nom[N_QUAT + 1] = qx / norm
+    nom[N_QUAT + 2] = qy / norm
+    nom[N_QUAT + 3] = qz / norm
+
+
+@kernel(inline="always")
+def update3(
+    nom: NDArray[np.float64],
+    cov: NDArray[np.float64],
+    y0: float,
+    y1: float,
+    y2: float,
+    r0: float,
+    r1: float,
+    r2: float,
+    gate: float,
+    force: bool,
+) -> tuple[bool, float]:
+    """3-D measurement with H = cov[C_H][0:3] and innovation y, R = diag(r); gated, in place.
+
+    NIS = y^T S^-1 y with S = H P H^T + R; accepted when NIS <= gate (or ``force``). On
+    acceptance K = P H^T S^-1, dx = K y is injected and P <- P - K H P (symmetrised).
+    Returns (accepted, NIS).
+    """
+    P = cov[C_P]
+    H = cov[C_H]
+    PHt = cov[C_PHT]
+    K = cov[C_W]
+    for i in range(ERR_SIZE):
+        for a in range(3):
+            s = 0.0
+            for j in range(ERR_SIZE):
+                s += P[i, j] * H[a, j]
+            PHt[i, a] = s
+    s00 = r0
+    s01 = 0.0
+    s02 = 0.0
+    s11 = r1
+    s12 = 0.0
+    s22 = r2
+    for j in range(ERR_SIZE):
+        s00 += H[0, j] * PHt[j, 0]
+        s01 += H[0, j] * PHt[j, 1]
+        s02 += H[0, j] * PHt[j, 2]
+        s11 += H[1, j] * PHt[j, 1]
+        s12 += H[1, j] * PHt[j, 2]
+        s22 += H[2, j] * PHt[j, 2]
+    # inverse of the symmetric S by its adjugate
+    c00 = s11 * s22 - s12 * s12
+    c01 = s02 * s12 - s01 * s22
+    c02 = s01 * s12 - s02 * s11
+    c11 = s00 * s22 - s02 * s02
+    c12 = s01 * s02 - s00 * s12
+    c22 = s00 * s11 - s01 * s01
+    det = s00 * c00 + s01 * c01 + s02 * c02
+    i00, i01, i02 = fdiv(c00, det), fdiv(c01, det), fdiv(c02, det)
+    i11, i12, i22 = fdiv(c11, det), fdiv(c12, det), fdiv(c22, det)
+    z0 = i00 * y0 + i01 * y1 + i02 * y2
+    z1 = i01 * y0 + i11 * y1 + i12 * y2
+    z2 = i02 * y0 + i12 * y1 + i22 * y2
+    nis = y0 * z0 + y1 * z1 + y2 * z2
+    if not (force or nis <= gate):
+        return False, nis
+    # K = PHt S^-1 into columns 0..2 of the scratch, dx = K y = PHt z into column 3
+    for i in range(ERR_SIZE):
+        p0, p1, p2 = PHt[i, 0], PHt[i, 1], PHt[i, 2]
+        K[i, 0] = p0 * i00 + p1 * i01 + p2 * i02
+        K[i, 1] = p0 * i01 + p1 * i11 + p2 * i12
+        K[i, 2] = p0 * i02 + p1 * i12 + p2 * i22
+        K[i, 3] = p0 * z0 + p1 * z1 + p2 * z2
+    for i in range(ERR_SIZE):
+        for j in range(i, ERR_SIZE):
+            v = P[i, j] - (K[i, 0] * PHt[j, 0] + K[i, 1] * PHt[j, 1] + K[i, 2] * PHt[j, 2])
+            w = P[j, i] - (K[j, 0] * PHt[i, 0] + K[j, 1] * PHt[i, 1] + K[j, 2] * PHt[i, 2])
+            P[i, j] = 0.5 * (v + w)
+    for i in range(ERR_SIZE):
+        for j in range(i + 1, ERR_SIZE):
+            P[j, i] = P[i, j]
+    _inject(nom, K[:, 3])
+    return True, nis
+
+
+@kernel(inline="always")
+def _set_h_identity(cov: NDArray[np.float64], col: int) -> None:
+    """H = [0 .. I(at col) .. 0] (3 x 15)."""
+    H = cov[C_H]
+    for a in range(3):
+        for j in range(ERR_SIZE):
+            H[a, j] = 0.0
+        H[a, col + a] = 1.0
+
+
+@kernel(inline="always")
+def eskf_update_zero_velocity(
+    nom: NDArray[np.float64], cov: NDArray[np.float64], r: float, gate: float, force: bool
+) -> tuple[bool, float]:
+    """Zero-velocity update: z = 0 = vel_w + noise (variance r, m^2/s^2). Returns (accepted, NIS)."""
+    _set_h_identity(cov, X_VEL)
+    return update3(nom, cov, -nom[N_VEL], -nom[N_VEL + 1], -nom[N_VEL + 2], r, r, r, gate, force)
+
+
+@kernel(inline="always")
+def eskf_update_zero_rate(
+    nom: NDArray[np.float64],
+    cov: NDArray[np.float64],
+    mx: float,
+    my: float,
+    mz: float,
+    r: float,
+    gate: float,
+    force: bool,
+) -> tuple[bool, float]:
+    """Zero-rate update at rest: the mean raw gyro (mx, my, mz), rad/s, = gyro bias + noise (var r)."""
+    _set_h_identity(cov, X_BG)
+    return update3(nom, cov, mx - nom[N_BG], my - nom[N_BG + 1], mz - nom[N_BG + 2], r, r, r, gate, force)
+
+
+@kernel(inline="always")
+def eskf_update_position_hold(
+    nom: NDArray[np.float64],
+    cov: NDArray[np.float64],
+    px: float,
+    py: float,
+    pz: float,
+    r: float,
+    gate: float,
+    force: bool,
+) -> tuple[bool, float]:
+    """Position hold at rest: pos_w = (px, py, pz) + noise (variance r, m^2)."""
+    _set_h_identity(cov, X_POS)
+    return update3(nom, cov, px - nom[N_POS], py - nom[N_POS + 1], pz - nom[N_POS + 2], r, r, r, gate, force)
+
+
+@kernel(inline="always")
+def eskf_update_gravity(
+    nom: NDArray[np.float64],
+    cov: NDArray[np.float64],
+    fx: float,
+    fy: float,
+    fz: float,
+    gravity: float,
+    r: float,
+    gate: float,
+    force: bool,
+) -> tuple[bool, float]:
+    """Gravity direction: the raw specific force f_b = rot_wb^T (0, 0, g) + ba + noise (var r).
+
+    H = [0, 0, rot_wb^T [g_w]x, 0, I] (roll, pitch and the accelerometer bias; not yaw).
+    """
+    qw, qx, qy, qz = nom[N_QUAT], nom[N_QUAT + 1], nom[N_QUAT + 2], nom[N_QUAT + 3]
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = quat_to_matrix(qw, qx, qy, qz)
+    H = cov[C_H]
+    for a in range(3):
+        for j in range(ERR_SIZE):
+            H[a, j] = 0.0
+        H[a, X_BA + a] = 1.0
+    # rot_wb^T [g]x: column 0 = g * (row 1 of rot_wb), column 1 = -g * (row 0), column 2 = 0
+    H[0, X_ATT], H[1, X_ATT], H[2, X_ATT] = gravity * r10, gravity * r11, gravity * r12
+    H[0, X_ATT + 1], H[1, X_ATT + 1], H[2, X_ATT + 1] = -gravity * r00, -gravity * r01, -gravity * r02
+    # predicted: rot_wb^T (0, 0, g) + ba = g * (row 2 of rot_wb) + ba
+    y0 = fx - (gravity * r20 + nom[N_BA])
+    y1 = fy - (gravity * r21 + nom[N_BA + 1])
+    y2 = fz - (gravity * r22 + nom[N_BA + 2])
+    return update3(nom, cov, y0, y1, y2, r, r, r, gate, force)
