@@ -1,0 +1,235 @@
+"""The error-state filter of imunav.kalman.eskf in plain matrix form, per sample (the test oracle).
+
+Same model, epochs and decisions as the numba kernels, written with numpy matrices and scipy
+rotations: Phi_k = I + F_k dt (+ the dt^2/2 position terms) multiplied into Phi per sample, the
+covariance propagated at the same epochs, every update as S = H P H^T + R, K = P H^T S^-1.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+from scipy.stats import chi2
+
+from imunav.kalman.eskf import EskfSettings, EskfState
+from imunav.kalman.eskf_kernels import C_P, N_BA, N_BG, N_POS, N_QUAT, N_VEL
+
+I3 = np.eye(3)
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def rot_of(q_wxyz: np.ndarray) -> Rotation:
+    return Rotation.from_quat(np.roll(q_wxyz, -1))
+
+
+def quat_of(rot: Rotation) -> np.ndarray:
+    q = np.roll(rot.as_quat(), 1)
+    return q if q[0] >= 0 else -q  # sign is irrelevant; compared via rotation matrices
+
+
+@dataclass
+class ReferenceEskf:
+    settings: EskfSettings
+    gravity: float
+    p: np.ndarray
+    v: np.ndarray
+    rot: Rotation
+    bg: np.ndarray
+    ba: np.ndarray
+    P: np.ndarray
+    t_prev: float | None = None
+    t_epoch: float = 0.0
+    Phi: np.ndarray = field(default_factory=lambda: np.eye(15))
+    Qs: np.ndarray = field(default_factory=lambda: np.zeros(15))
+    block: list[tuple[float, np.ndarray, np.ndarray, bool]] = field(default_factory=list)
+    status: int = 0
+    rejected_s: float = 0.0
+    hold: np.ndarray | None = None
+    counts: dict[str, int] = field(
+        default_factory=lambda: dict.fromkeys(("accepted", "rejected", "forced", "aux_rejected", "grav_ok", "grav_no"), 0)
+    )
+
+    @classmethod
+    def from_state(cls, state: EskfState, settings: EskfSettings, gravity: float) -> ReferenceEskf:
+        nom = state.nom
+        return cls(
+            settings,
+            gravity,
+            nom[N_POS : N_POS + 3].copy(),
+            nom[N_VEL : N_VEL + 3].copy(),
+            rot_of(nom[N_QUAT : N_QUAT + 4]),
+            nom[N_BG : N_BG + 3].copy(),
+            nom[N_BA : N_BA + 3].copy(),
+            state.cov[C_P].copy(),
+        )
+
+    # --- prediction
+    def predict(self, t: float, gyro: np.ndarray, accel: np.ndarray, cand: bool) -> bool:
+        if self.t_prev is None:
+            self.block.append((0.0, gyro, accel, cand))
+            self.t_prev = t
+            self.t_epoch = t
+            return False
+        dt = t - self.t_prev
+        self.t_prev = t
+        self.block.append((dt, gyro, accel, cand))
+        w = gyro - self.bg
+        f = accel - self.ba
+        rot_mid = self.rot * Rotation.from_rotvec(0.5 * w * dt)
+        R = rot_mid.as_matrix()
+        f_w = R @ f
+        self.rot = self.rot * Rotation.from_rotvec(w * dt)
+        v1 = self.v + (f_w - np.array([0.0, 0.0, self.gravity])) * dt
+        self.p = self.p + 0.5 * (self.v + v1) * dt
+        self.v = v1
+        A = -skew(f_w)
+        Phi_k = np.eye(15)
+        Phi_k[0:3, 3:6] = dt * I3
+        Phi_k[0:3, 6:9] = 0.5 * dt * dt * A
+        Phi_k[0:3, 12:15] = -0.5 * dt * dt * R
+        Phi_k[3:6, 6:9] = dt * A
+        Phi_k[3:6, 12:15] = -dt * R
+        Phi_k[6:9, 9:12] = -dt * R
+        self.Phi = Phi_k @ self.Phi
+        s = self.settings
+        q = np.zeros(15)
+        q[3:6] = s.accel_noise_mps2_per_sqrt_hz**2 * dt
+        q[6:9] = s.gyro_noise_radps_per_sqrt_hz**2 * dt
+        q[9:12] = s.gyro_bias_rw_radps_per_sqrt_s**2 * dt
+        q[12:15] = s.accel_bias_rw_mps2_per_sqrt_s**2 * dt
+        self.Qs = self.Qs + q
+        return bool(t - self.t_epoch + 0.5 * dt >= s.cov_period_s)
+
+    def propagate(self) -> None:
+        Q = np.diag(self.Qs)
+        self.P = self.Phi @ self.P @ self.Phi.T + 0.5 * (self.Phi @ Q @ self.Phi.T + Q)
+        self.P = 0.5 * (self.P + self.P.T)
+        self.Phi = np.eye(15)
+        self.Qs = np.zeros(15)
+        self.t_epoch = self.t_prev if self.t_prev is not None else 0.0
+
+    # --- updates
+    def update(self, H: np.ndarray, y: np.ndarray, r: float, gate: float, force: bool) -> tuple[bool, float]:
+        S = H @ self.P @ H.T + r * I3
+        nis = float(y @ np.linalg.solve(S, y))
+        if not (force or nis <= gate):
+            return False, nis
+        K = self.P @ H.T @ np.linalg.inv(S)
+        dx = K @ y
+        self.P = self.P - K @ H @ self.P
+        self.P = 0.5 * (self.P + self.P.T)
+        self.p = self.p + dx[0:3]
+        self.v = self.v + dx[3:6]
+        self.rot = Rotation.from_rotvec(dx[6:9]) * self.rot
+        self.bg = self.bg + dx[9:12]
+        self.ba = self.ba + dx[12:15]
+        return True, nis
+
+    def _h(self, col: int) -> np.ndarray:
+        H = np.zeros((3, 15))
+        H[:, col : col + 3] = I3
+        return H
+
+    def gravity_update(self, f_mean: np.ndarray, r: float, gate: float, force: bool) -> tuple[bool, float]:
+        R = self.rot.as_matrix()
+        g_w = np.array([0.0, 0.0, self.gravity])
+        H = np.zeros((3, 15))
+        H[:, 6:9] = R.T @ skew(g_w)
+        H[:, 12:15] = I3
+        return self.update(H, f_mean - (R.T @ g_w + self.ba), r, gate, force)
+
+    def epoch(self) -> int:
+        s = self.settings
+        gate_rest = chi2.ppf(s.gate_probability, 3)
+        gate_aux = chi2.ppf(s.aux_gate_probability, 3)
+        n = len(self.block)
+        n_rest = sum(1 for b in self.block if b[3])
+        block_t = sum(b[0] for b in self.block)
+        g_mean = np.mean([b[1] for b in self.block], axis=0)
+        f_mean = np.mean([b[2] for b in self.block], axis=0)
+        status = 0
+        if n > 0 and n_rest == n and block_t > 0:
+            force = self.rejected_s >= s.rest_force_after_s
+            ok, nis = self.update(self._h(3), -self.v, s.zupt_std_mps**2, gate_rest, force)
+            if ok:
+                status = 3 if nis > gate_rest else 1
+                self.counts["forced" if status == 3 else "accepted"] += 1
+                self.rejected_s = 0.0
+                if s.zero_rate:
+                    r = s.gyro_noise_radps_per_sqrt_hz**2 / block_t + s.zero_rate_floor_radps**2
+                    if not self.update(self._h(9), g_mean - self.bg, r, gate_aux, force)[0]:
+                        self.counts["aux_rejected"] += 1
+                if s.rest_gravity:
+                    r = s.accel_noise_mps2_per_sqrt_hz**2 / block_t + s.gravity_floor_mps2**2
+                    if not self.gravity_update(f_mean, r, gate_aux, force)[0]:
+                        self.counts["aux_rejected"] += 1
+                if s.position_hold:
+                    if self.hold is not None:
+                        ok2 = self.update(self._h(0), self.hold - self.p, s.position_hold_std_m**2, gate_aux, force)[0]
+                        if not ok2:
+                            self.counts["aux_rejected"] += 1
+                    else:
+                        self.hold = self.p.copy()
+            else:
+                status = 2
+                self.counts["rejected"] += 1
+                self.rejected_s += block_t
+                self.hold = None
+        else:
+            self.rejected_s = 0.0
+            self.hold = None
+            if n_rest == 0 and s.motion_gravity:
+                if abs(np.linalg.norm(f_mean) - self.gravity) <= s.accel_rejection_mps2:
+                    gate = chi2.ppf(s.motion_gate_probability, 3)
+                    ok = self.gravity_update(f_mean, s.gravity_motion_std_mps2**2, gate, False)[0]
+                    self.counts["grav_ok" if ok else "grav_no"] += 1
+        self.status = status
+        self.block = []
+        return status
+
+
+def eskf_reference(
+    t_s: np.ndarray,
+    gyro_b: np.ndarray,
+    accel_b: np.ndarray,
+    rest_candidate: np.ndarray,
+    state: EskfState,
+    settings: EskfSettings,
+    gravity: float,
+) -> dict[str, np.ndarray]:
+    """Per-sample pos, vel, rot matrices, biases, P diagonal, rest flags (the kernel's outputs)."""
+    ref = ReferenceEskf.from_state(state, settings, gravity)
+    n = t_s.size
+    out = {
+        "pos": np.empty((n, 3)),
+        "vel": np.empty((n, 3)),
+        "rot": np.empty((n, 3, 3)),
+        "bg": np.empty((n, 3)),
+        "ba": np.empty((n, 3)),
+        "pos_std": np.empty((n, 3)),
+        "vel_std": np.empty((n, 3)),
+        "flag": np.empty(n, dtype=np.int8),
+        "P": np.empty((n, 15, 15)),
+    }
+    for k in range(n):
+        cand = bool(rest_candidate[k])
+        status = ref.status
+        if ref.predict(t_s[k], gyro_b[k], accel_b[k], cand):
+            ref.propagate()
+            status = ref.epoch()
+        out["flag"][k] = 0 if not cand else (4 if status == 0 else status)
+        out["pos"][k] = ref.p
+        out["vel"][k] = ref.v
+        out["rot"][k] = ref.rot.as_matrix()
+        out["bg"][k] = ref.bg
+        out["ba"][k] = ref.ba
+        out["pos_std"][k] = np.sqrt(np.diag(ref.P)[0:3])
+        out["vel_std"][k] = np.sqrt(np.diag(ref.P)[3:6])
+        out["P"][k] = ref.P
+    out["counts"] = np.array([ref.counts[k] for k in ("accepted", "rejected", "forced", "aux_rejected", "grav_ok", "grav_no")])
+    return out

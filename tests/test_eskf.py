@@ -1,0 +1,221 @@
+"""The error-state filter: numba kernel vs the numpy oracle, invariants, chunking, behaviour on simulations."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from oracles.eskf_reference import eskf_reference
+from scipy.spatial.transform import Rotation
+
+import imunav
+from imunav.calibrate import calibrate
+from imunav.errors import SettingsError
+from imunav.kalman.eskf import (
+    EskfSettings,
+    eskf_filter,
+    eskf_smooth,
+    initial_state,
+    settings_from_calibration,
+    settings_from_kalibr,
+)
+from imunav.kalman.eskf_kernels import C_P, N_QUAT
+from imunav.records import Calibration
+
+G = 9.8
+
+
+def _calib(rng: np.random.Generator) -> Calibration:
+    return Calibration(
+        start_s=0.0,
+        stop_s=1.0,
+        n_samples=int(rng.integers(50, 500)),
+        gyro_bias_b_radps=rng.normal(0, 0.01, 3),
+        gyro_var_b=rng.uniform(1e-7, 1e-4, 3),
+        accel_mean_b_mps2=np.array([0.0, 0.0, G]),
+        accel_var_b=rng.uniform(1e-5, 1e-2, 3),
+        gravity_mps2=G,
+        euler0_rad=np.array([rng.normal(0, 0.2), rng.normal(0, 0.2), 0.0]),
+    )
+
+
+def _random_log(seed: int, n: int, motion: float, p_switch: float) -> tuple:
+    """Random readings (motion scales rates and accelerations; 0: a noisy rest) and a Markov rest mask."""
+    rng = np.random.default_rng(seed)
+    calib = _calib(rng)
+    dt = 1.0 / rng.choice([100.0, 200.0, 400.0])
+    t = np.cumsum(dt * (1.0 + 0.3 * rng.uniform(-1, 1, n)))
+    rot0 = Rotation.from_euler("ZYX", calib.euler0_rad[::-1])
+    gyro = calib.gyro_bias_b_radps + rng.normal(0, 1e-3 + motion, (n, 3))
+    accel = rot0.inv().apply([0.0, 0.0, G]) + rng.normal(0, 0.01 + 2.0 * motion, (n, 3))
+    rest = np.empty(n, dtype=bool)
+    state = bool(rng.integers(2))
+    for k in range(n):
+        if rng.uniform() < p_switch:
+            state = not state
+        rest[k] = state
+    return calib, t, gyro, accel, rest
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(2, 250),
+    motion=st.sampled_from([0.0, 0.01, 0.5]),
+    p_switch=st.floats(0.0, 0.1),
+    cov_period_s=st.sampled_from([0.0, 0.01, 0.037]),
+    hold=st.booleans(),
+    motion_gravity=st.booleans(),
+    zero_rate=st.booleans(),
+    force_after_s=st.sampled_from([0.0, 0.2, np.inf]),
+)
+def test_kernel_matches_numpy_oracle(
+    seed: int,
+    n: int,
+    motion: float,
+    p_switch: float,
+    cov_period_s: float,
+    hold: bool,
+    motion_gravity: bool,
+    zero_rate: bool,
+    force_after_s: float,
+) -> None:
+    calib, t, gyro, accel, rest = _random_log(seed, n, motion, p_switch)
+    s = EskfSettings(
+        cov_period_s=cov_period_s,
+        position_hold=hold,
+        motion_gravity=motion_gravity,
+        zero_rate=zero_rate,
+        rest_force_after_s=force_after_s,
+        accel_rejection_mps2=0.5,
+    )
+    ref = eskf_reference(t, gyro, accel, rest, initial_state(calib, s), s, calib.gravity_mps2)
+    out = eskf_filter(t, gyro, accel, rest, calib, s)
+    rot = Rotation.from_euler("ZYX", out.euler_rad[:, ::-1]).as_matrix()
+    # tolerance: rounding of different but equivalent operation orders over <= 250 samples
+    tol = dict(rtol=1e-9, atol=1e-9)
+    np.testing.assert_array_equal(out.rest_flag, ref["flag"])
+    np.testing.assert_allclose(out.pos_w_m, ref["pos"], **tol)
+    np.testing.assert_allclose(out.vel_w_mps, ref["vel"], **tol)
+    np.testing.assert_allclose(rot, ref["rot"], **tol)
+    np.testing.assert_allclose(out.gyro_bias_b_radps, ref["bg"], **tol)
+    np.testing.assert_allclose(out.accel_bias_b_mps2, ref["ba"], **tol)
+    np.testing.assert_allclose(out.pos_std_m, ref["pos_std"], **tol)
+    np.testing.assert_allclose(out.vel_std_mps, ref["vel_std"], **tol)
+    np.testing.assert_allclose(out.state.cov[C_P], ref["P"][-1], rtol=1e-8, atol=1e-15)
+    c = out.state.counters()
+    got = [c[k] for k in ("rest_accepted", "rest_rejected", "rest_forced", "aux_rejected")]
+    got += [c["motion_gravity_accepted"], c["motion_gravity_rejected"]]
+    np.testing.assert_array_equal(got, ref["counts"])
+    # invariants: P symmetric positive semi-definite, unit quaternion
+    P = out.state.cov[C_P]
+    np.testing.assert_array_equal(P, P.T)
+    assert np.linalg.eigvalsh(P).min() > -1e-12 * np.abs(P).max()
+    assert abs(np.linalg.norm(out.state.nom[N_QUAT : N_QUAT + 4]) - 1.0) < 1e-12
+
+
+def test_chunked_equals_one_call() -> None:
+    calib, t, gyro, accel, rest = _random_log(7, 3000, 0.01, 0.01)
+    s = EskfSettings(cov_period_s=0.03, position_hold=True, motion_gravity=True)
+    whole = eskf_filter(t, gyro, accel, rest, calib, s)
+    state = None
+    parts = []
+    for lo, hi in ((0, 1), (1, 17), (17, 1500), (1500, 1501), (1501, 3000)):
+        part = eskf_filter(t[lo:hi], gyro[lo:hi], accel[lo:hi], rest[lo:hi], calib, s, state=state)
+        state = part.state
+        parts.append(part)
+    for i, name in enumerate(whole._fields[:-1]):
+        np.testing.assert_array_equal(np.concatenate([p[i] for p in parts]), getattr(whole, name), err_msg=name)
+    np.testing.assert_array_equal(state.nom if state else None, whole.state.nom)
+    np.testing.assert_array_equal(state.cov if state else None, whole.state.cov)
+
+
+def test_settings_from_calibration_and_kalibr() -> None:
+    log, _truth = imunav.simulate("paper-static", seed=3)
+    calib = calibrate(log)
+    s = settings_from_calibration(calib)
+    # the simulator's noise is 0.002 rad/s and 0.02 m/s^2 per sample at 100 Hz -> density / sqrt(100)
+    assert s.gyro_noise_radps_per_sqrt_hz == pytest.approx(0.0002, rel=0.1)
+    assert s.accel_noise_mps2_per_sqrt_hz == pytest.approx(0.002, rel=0.1)
+    kalibr = {
+        "gyroscope_noise_density": 1.7e-4,
+        "gyroscope_random_walk": 2e-5,
+        "accelerometer_noise_density": 2e-3,
+        "accelerometer_random_walk": 3e-3,
+        "rostopic": "/imu0",
+    }
+    k = settings_from_kalibr(kalibr)
+    assert (k.gyro_noise_radps_per_sqrt_hz, k.accel_bias_rw_mps2_per_sqrt_s) == (1.7e-4, 3e-3)
+    with pytest.raises(SettingsError, match="accelerometer_random_walk"):
+        settings_from_kalibr({key: v for key, v in kalibr.items() if key != "accelerometer_random_walk"})
+    with pytest.raises(SettingsError, match="zupt_std_mps"):
+        EskfSettings(zupt_std_mps=0.0)
+
+
+def _run_sim(name: str, seed: int, s: EskfSettings | None = None, **kwargs: object) -> tuple:
+    log, truth = imunav.simulate(name, seed=seed, **kwargs)
+    calib = calibrate(log)
+    s = settings_from_calibration(calib, s if s is not None else EskfSettings())
+    rest = np.asarray(truth.meta["stationary"])
+    return log, truth, calib, s, rest
+
+
+def test_static_log_bias_converges_and_position_stays() -> None:
+    log, truth, calib, s, rest = _run_sim("hover-still", 2, duration_s=20.0)
+    out = eskf_filter(log.t_s, log.gyro_b_radps, log.accel_b_mps2, rest, calib, s)
+    # the simulator's gyro bias drifts (1e-5 rad/s/s) from mu_0; the filter tracks it: error at the
+    # end within 3e-5 rad/s (the block-mean noise over 20 s is ~1e-5 rad/s)
+    assert np.abs(out.gyro_bias_b_radps[-1] - truth.gyro_bias_b_radps[-1]).max() < 3e-5
+    assert np.abs(out.pos_w_m).max() < 0.003  # "a few mm"
+    assert out.state.counters()["rest_rejected"] == 0
+
+
+def test_roll_from_rest_final_roll_error() -> None:
+    errs = []
+    for seed in range(4):
+        log, truth, calib, s, rest = _run_sim("roll", seed, roll_deg=45.0)
+        out = eskf_filter(log.t_s, log.gyro_b_radps, log.accel_b_mps2, rest, calib, s)
+        errs.append(abs(np.degrees(out.euler_rad[-1, 0] - truth.euler_rad[-1, 0])))
+    # target 0.05 deg (issue 9); measured over 10 seeds in bench/eskf.py
+    assert np.median(errs) < 0.05, errs
+
+
+def test_translation_end_error_small() -> None:
+    log, truth, calib, s, rest = _run_sim("paper-translation", 1)
+    out = eskf_filter(log.t_s, log.gyro_b_radps, log.accel_b_mps2, rest, calib, s)
+    path = float(np.sum(np.linalg.norm(np.diff(truth.pos_w_m, axis=0), axis=1)))
+    err = float(np.linalg.norm(out.pos_w_m[-1] - truth.pos_w_m[-1]))
+    assert err / path < 0.02, (err, path)
+    assert out.state.counters()["rest_rejected"] == 0
+
+
+def test_false_rest_in_motion_is_rejected_by_the_gate() -> None:
+    log, truth, calib, s, rest = _run_sim("paper-translation", 1)
+    fake = rest.copy()
+    mid = (log.t_s > 3.65) & (log.t_s <= 3.85)  # 0.2 s at the peak speed (~1.4 m/s)
+    assert np.all(np.linalg.norm(truth.vel_w_mps[mid], axis=1) > 1.0)
+    fake[mid] = True
+    gated = eskf_filter(log.t_s, log.gyro_b_radps, log.accel_b_mps2, fake, calib, s)
+    assert np.all(gated.rest_flag[mid] != 1)  # never accepted
+    assert np.any(gated.rest_flag[mid] == 2)  # rejected, and counted
+    assert gated.state.counters()["rest_rejected"] >= 3
+    # the old ungated update (accept at once) zeroes the velocity mid-move
+    ungated = eskf_filter(
+        log.t_s, log.gyro_b_radps, log.accel_b_mps2, fake, calib, EskfSettings(**{**s.__dict__, "rest_force_after_s": 0.0})
+    )
+    end = truth.pos_w_m[-1]
+    err_gated = float(np.linalg.norm(gated.pos_w_m[-1] - end))
+    err_ungated = float(np.linalg.norm(ungated.pos_w_m[-1] - end))
+    assert err_gated < 0.05 < 0.2 < err_ungated, (err_gated, err_ungated)
+
+
+def test_smoother_reduces_error_in_motion() -> None:
+    log, truth, calib, s, rest = _run_sim("quad-legs", 4)
+    out = eskf_filter(log.t_s, log.gyro_b_radps, log.accel_b_mps2, rest, calib, s)
+    sm = eskf_smooth(log.t_s, log.gyro_b_radps, log.accel_b_mps2, rest, calib, s)
+    np.testing.assert_array_equal(sm.filtered.pos_w_m, out.pos_w_m)
+    e_f = np.linalg.norm(out.pos_w_m - truth.pos_w_m, axis=1)
+    e_s = np.linalg.norm(sm.pos_w_m - truth.pos_w_m, axis=1)
+    assert np.sqrt(np.mean(e_s**2)) < 0.7 * np.sqrt(np.mean(e_f**2)), (e_s.max(), e_f.max())
+    assert np.all(sm.pos_std_m <= out.pos_std_m + 1e-12)
