@@ -1,1 +1,1 @@
-"""Plain numpy oracles of the numba stages: slow, obviously correct, the fast kernels are tested against them."""
+"""Plain numpy oracles of the numba stages: slow, obviously correct; the kernels are tested against them."""

@@ -51,7 +51,9 @@ class ReferenceEskf:
     rejected_s: float = 0.0
     hold: np.ndarray | None = None
     counts: dict[str, int] = field(
-        default_factory=lambda: dict.fromkeys(("accepted", "rejected", "forced", "aux_rejected", "grav_ok", "grav_no"), 0)
+        default_factory=lambda: dict.fromkeys(
+            ("accepted", "rejected", "forced", "aux_rejected", "grav_ok", "grav_no"), 0
+        )
     )
 
     @classmethod
@@ -170,7 +172,9 @@ class ReferenceEskf:
                         self.counts["aux_rejected"] += 1
                 if s.position_hold:
                     if self.hold is not None:
-                        ok2 = self.update(self._h(0), self.hold - self.p, s.position_hold_std_m**2, gate_aux, force)[0]
+                        ok2 = self.update(
+                            self._h(0), self.hold - self.p, s.position_hold_std_m**2, gate_aux, force
+                        )[0]
                         if not ok2:
                             self.counts["aux_rejected"] += 1
                     else:
@@ -183,11 +187,11 @@ class ReferenceEskf:
         else:
             self.rejected_s = 0.0
             self.hold = None
-            if n_rest == 0 and s.motion_gravity:
-                if abs(np.linalg.norm(f_mean) - self.gravity) <= s.accel_rejection_mps2:
-                    gate = chi2.ppf(s.motion_gate_probability, 3)
-                    ok = self.gravity_update(f_mean, s.gravity_motion_std_mps2**2, gate, False)[0]
-                    self.counts["grav_ok" if ok else "grav_no"] += 1
+            near_g = abs(np.linalg.norm(f_mean) - self.gravity) <= s.accel_rejection_mps2
+            if n_rest == 0 and s.motion_gravity and near_g:
+                gate = chi2.ppf(s.motion_gate_probability, 3)
+                ok = self.gravity_update(f_mean, s.gravity_motion_std_mps2**2, gate, False)[0]
+                self.counts["grav_ok" if ok else "grav_no"] += 1
         self.status = status
         self.block = []
         return status
@@ -231,5 +235,7 @@ def eskf_reference(
         out["pos_std"][k] = np.sqrt(np.diag(ref.P)[0:3])
         out["vel_std"][k] = np.sqrt(np.diag(ref.P)[3:6])
         out["P"][k] = ref.P
-    out["counts"] = np.array([ref.counts[k] for k in ("accepted", "rejected", "forced", "aux_rejected", "grav_ok", "grav_no")])
+    out["counts"] = np.array(
+        [ref.counts[k] for k in ("accepted", "rejected", "forced", "aux_rejected", "grav_ok", "grav_no")]
+    )
     return out

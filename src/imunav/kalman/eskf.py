@@ -27,6 +27,7 @@ from dataclasses import dataclass, replace
 from typing import Any, NamedTuple
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 from scipy.stats import chi2
 
@@ -128,8 +129,8 @@ class EskfSettings:
 
     gyro_noise_radps_per_sqrt_hz: float = 2e-4
     accel_noise_mps2_per_sqrt_hz: float = 2e-3
-    gyro_bias_rw_radps_per_sqrt_s: float = 1e-5
-    accel_bias_rw_mps2_per_sqrt_s: float = 1e-4
+    gyro_bias_rw_radps_per_sqrt_s: float = 1e-4
+    accel_bias_rw_mps2_per_sqrt_s: float = 1e-3
     accel_bias_std_mps2: float = 0.05
     zupt_std_mps: float = 0.01
     zero_rate_floor_radps: float = 1e-4
@@ -144,7 +145,7 @@ class EskfSettings:
     cov_period_s: float = 0.05
     zero_rate: bool = True
     rest_gravity: bool = True
-    motion_gravity: bool = False
+    motion_gravity: bool = True
     accel_rejection_mps2: float = 0.1
 
     def __post_init__(self) -> None:
@@ -214,7 +215,13 @@ def settings_from_kalibr(imu: Mapping[str, Any], base: EskfSettings = EskfSettin
         values = {field: float(imu[key]) for key, field in _KALIBR_KEYS.items()}
     except (TypeError, ValueError) as err:
         raise SettingsError(f"Kalibr IMU noise values must be numbers: {err}") from err
-    return replace(base, **values)
+    return replace(
+        base,
+        gyro_noise_radps_per_sqrt_hz=values["gyro_noise_radps_per_sqrt_hz"],
+        gyro_bias_rw_radps_per_sqrt_s=values["gyro_bias_rw_radps_per_sqrt_s"],
+        accel_noise_mps2_per_sqrt_hz=values["accel_noise_mps2_per_sqrt_hz"],
+        accel_bias_rw_mps2_per_sqrt_s=values["accel_bias_rw_mps2_per_sqrt_s"],
+    )
 
 
 def params_array(settings: EskfSettings, gravity_mps2: float) -> FloatArray:
@@ -336,22 +343,18 @@ def _run(
     params: FloatArray,
     state: EskfState,
     capacity: int,
-) -> tuple[EskfOutput, tuple[Any, ...]]:
+) -> tuple[EskfOutput, tuple[NDArray[np.int64], FloatArray, FloatArray, FloatArray, FloatArray]]:
     n = t_s.size
     for name, arr in (("gyro_b", gyro_b), ("accel_b", accel_b)):
         if arr.shape != (n, 3):
             raise ValueError(f"expected {name} of shape ({n}, 3), got {arr.shape}")
     if rest_candidate.shape != (n,):
         raise ValueError(f"expected rest_candidate of shape ({n},), got {rest_candidate.shape}")
-    outs = [np.empty((n, 3)) for _ in range(7)]
+    pos, vel, euler, bg, ba, pos_std, vel_std = (np.empty((n, 3)) for _ in range(7))
     flag = np.empty(n, dtype=np.int8)
-    store = (
-        np.zeros(capacity, dtype=np.int64),
-        np.zeros((capacity, ERR_SIZE, ERR_SIZE)),
-        np.zeros((capacity, ERR_SIZE, ERR_SIZE)),
-        np.zeros((capacity, ERR_SIZE, ERR_SIZE)),
-        np.zeros((capacity, ERR_SIZE)),
-    )
+    store_k = np.zeros(capacity, dtype=np.int64)
+    store_phi, store_pp, store_pf = (np.zeros((capacity, ERR_SIZE, ERR_SIZE)) for _ in range(3))
+    store_dx = np.zeros((capacity, ERR_SIZE))
     eskf_kernel(
         np.ascontiguousarray(t_s, dtype=np.float64),
         np.ascontiguousarray(gyro_b, dtype=np.float64),
@@ -360,11 +363,22 @@ def _run(
         params,
         state.nom,
         state.cov,
-        *outs,
+        pos,
+        vel,
+        euler,
+        bg,
+        ba,
+        pos_std,
+        vel_std,
         flag,
-        *store,
+        store_k,
+        store_phi,
+        store_pp,
+        store_pf,
+        store_dx,
     )
-    return EskfOutput(*outs, flag, state), store
+    out = EskfOutput(pos, vel, euler, bg, ba, pos_std, vel_std, flag, state)
+    return out, (store_k, store_phi, store_pp, store_pf, store_dx)
 
 
 def eskf_filter(
@@ -390,7 +404,11 @@ def eskf_filter(
 
 
 class EskfSmoothed(NamedTuple):
-    """Smoothed per-sample pos_w_m, vel_w_mps, euler_rad, biases (n, 3) and their std per axis."""
+    """Smoothed per-sample pos_w_m, vel_w_mps, euler_rad, biases (n, 3) and their std per axis.
+
+    ``epoch_sample`` (m,) are the sample indices of the covariance epochs (0: the initial state),
+    where ``pos_std_m`` is the smoothed covariance's and between which it is interpolated.
+    """
 
     pos_w_m: FloatArray
     vel_w_mps: FloatArray
@@ -399,6 +417,7 @@ class EskfSmoothed(NamedTuple):
     accel_bias_b_mps2: FloatArray
     pos_std_m: FloatArray
     vel_std_mps: FloatArray
+    epoch_sample: NDArray[np.int64]
     filtered: EskfOutput
 
 
@@ -454,5 +473,6 @@ def eskf_smooth(
         out.accel_bias_b_mps2 + c[:, X_BA : X_BA + 3],
         s[:, X_POS : X_POS + 3],
         s[:, X_VEL : X_VEL + 3],
+        ks.copy(),
         out,
     )

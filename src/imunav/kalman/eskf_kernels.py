@@ -250,7 +250,7 @@ def eskf_predict(
         nom[N_QSUM + X_ATT + i] += qg
         nom[N_QSUM + X_BG + i] += qbg
         nom[N_QSUM + X_BA + i] += qba
-    return nom[N_T] - nom[N_EPOCH_T] + 0.5 * dt >= params[P_COV_PERIOD]
+    return bool(nom[N_T] - nom[N_EPOCH_T] + 0.5 * dt >= params[P_COV_PERIOD])
 
 
 @kernel(inline="always")
