@@ -56,6 +56,15 @@ class ReferenceEskf:
         )
     )
 
+    @property
+    def gates(self) -> tuple[float, float, float]:
+        """chi2 quantiles (3 dof) of the rest, auxiliary and motion gates."""
+        if not hasattr(self, "_gates"):
+            s = self.settings
+            probs = (s.gate_probability, s.aux_gate_probability, s.motion_gate_probability)
+            self._gates = tuple(float(chi2.ppf(p, 3)) for p in probs)
+        return self._gates  # type: ignore[return-value]
+
     @classmethod
     def from_state(cls, state: EskfState, settings: EskfSettings, gravity: float) -> ReferenceEskf:
         nom = state.nom
@@ -147,8 +156,7 @@ class ReferenceEskf:
 
     def epoch(self) -> int:
         s = self.settings
-        gate_rest = chi2.ppf(s.gate_probability, 3)
-        gate_aux = chi2.ppf(s.aux_gate_probability, 3)
+        gate_rest, gate_aux, gate_motion = self.gates
         n = len(self.block)
         n_rest = sum(1 for b in self.block if b[3])
         block_t = sum(b[0] for b in self.block)
@@ -189,8 +197,7 @@ class ReferenceEskf:
             self.hold = None
             near_g = abs(np.linalg.norm(f_mean) - self.gravity) <= s.accel_rejection_mps2
             if n_rest == 0 and s.motion_gravity and near_g:
-                gate = chi2.ppf(s.motion_gate_probability, 3)
-                ok = self.gravity_update(f_mean, s.gravity_motion_std_mps2**2, gate, False)[0]
+                ok = self.gravity_update(f_mean, s.gravity_motion_std_mps2**2, gate_motion, False)[0]
                 self.counts["grav_ok" if ok else "grav_no"] += 1
         self.status = status
         self.block = []
