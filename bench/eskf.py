@@ -16,6 +16,7 @@ Run from the repository root::
 from __future__ import annotations
 
 import argparse
+import itertools
 import statistics
 import sys
 import time
@@ -114,17 +115,19 @@ def exactness(seeds: range) -> None:
 
 def accuracy(seeds: range) -> None:
     print(f"\naccuracy over seeds {seeds.start}..{seeds.stop - 1}, default settings (noise from calibration)")
+    errors_by_name = {"mems": imunav.SensorErrors(), "paper": imunav.SensorErrors.paper()}
     for deg in (30.0, 45.0, 60.0):
-        for errors_name, errors in (("mems", imunav.SensorErrors()), ("paper", imunav.SensorErrors.paper())):
+        for (errors_name, errors), g in itertools.product(errors_by_name.items(), (None, 9.80665)):
             r = []
             for seed in seeds:
                 log, truth = imunav.simulate("roll", seed=seed, roll_deg=deg, errors=errors)
                 calib = calibrate(log)
-                out = _run(log, calib, np.asarray(truth.meta["stationary"]), settings_from_calibration(calib))
+                s = settings_from_calibration(calib, EskfSettings(gravity_mps2=g))
+                out = _run(log, calib, np.asarray(truth.meta["stationary"]), s)
                 r.append(abs(np.degrees(out.euler_rad[-1, 0] - truth.euler_rad[-1, 0])))
             print(
-                f"roll {deg:4.0f} deg ({errors_name:5s} errors): final roll error median {np.median(r):.4f}"
-                f" p90 {np.percentile(r, 90):.4f} deg"
+                f"roll {deg:4.0f} deg ({errors_name:5s} errors, g {'calibrated' if g is None else g}):"
+                f" final roll error median {np.median(r):.4f} p90 {np.percentile(r, 90):.4f} deg"
             )
     for name in ("paper-translation", "quad-translation", "quad-legs"):
         e_f, e_s, rms_f, rms_s = [], [], [], []

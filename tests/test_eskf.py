@@ -204,6 +204,23 @@ def test_roll_from_rest_final_roll_error() -> None:
     assert np.median(errs) < 0.5 * np.median(errs_level), (errs, errs_level)
 
 
+def test_roll_with_known_gravity_meets_the_target() -> None:
+    # accelerometer error = bias + noise only (the paper's model); with the true gravity magnitude
+    # the bias along gravity is no longer hidden in g: 10 seeds in bench/eskf.py, median 0.015 deg
+    errs = []
+    for seed in range(5):
+        log, truth, calib, s, rest = _run_sim(
+            "roll",
+            seed,
+            EskfSettings(gravity_mps2=9.80665),
+            errors=imunav.SensorErrors.paper(),
+            roll_deg=45.0,
+        )
+        out = eskf_filter(log.t_s, log.gyro_b_radps, log.accel_b_mps2, rest, calib, s)
+        errs.append(abs(np.degrees(out.euler_rad[-1, 0] - truth.euler_rad[-1, 0])))
+    assert np.median(errs) < 0.05, errs
+
+
 def test_translation_end_error_small() -> None:
     log, truth, calib, s, rest = _run_sim("paper-translation", 1)
     out = eskf_filter(log.t_s, log.gyro_b_radps, log.accel_b_mps2, rest, calib, s)

@@ -85,6 +85,7 @@ __all__ = [
     "EskfState",
     "eskf_filter",
     "eskf_smooth",
+    "gravity_of",
     "initial_state",
     "params_array",
     "settings_from_calibration",
@@ -125,6 +126,10 @@ class EskfSettings:
         Enable the zero-rate and rest-gravity updates and gravity aiding in motion.
     accel_rejection_mps2 : float
         Gravity aiding in motion only when | |f| - g | is at most this.
+    gravity_mps2 : float or None
+        Gravity magnitude the filter uses; None: that of the static segment's mean specific force
+        (the calibration's), which hides the accelerometer bias along gravity in g. A known local
+        value lets the filter estimate that bias too once the body has tilted.
     """
 
     gyro_noise_radps_per_sqrt_hz: float = 2e-4
@@ -147,6 +152,7 @@ class EskfSettings:
     rest_gravity: bool = True
     motion_gravity: bool = True
     accel_rejection_mps2: float = 0.1
+    gravity_mps2: float | None = None
 
     def __post_init__(self) -> None:
         for name in (
@@ -175,6 +181,8 @@ class EskfSettings:
             value = getattr(self, name)
             if not 0.0 < value < 1.0:
                 raise SettingsError(f"{name} must be in (0, 1), got {value!r}")
+        if self.gravity_mps2 is not None and not 5.0 < self.gravity_mps2 < 15.0:
+            raise SettingsError(f"gravity_mps2 must be a gravity in m/s^2 (5..15), got {self.gravity_mps2!r}")
         if not self.rest_force_after_s >= 0.0:
             raise SettingsError(f"rest_force_after_s must be >= 0, got {self.rest_force_after_s!r}")
 
@@ -222,6 +230,11 @@ def settings_from_kalibr(imu: Mapping[str, Any], base: EskfSettings = EskfSettin
         accel_noise_mps2_per_sqrt_hz=values["accel_noise_mps2_per_sqrt_hz"],
         accel_bias_rw_mps2_per_sqrt_s=values["accel_bias_rw_mps2_per_sqrt_s"],
     )
+
+
+def gravity_of(calib: Calibration, settings: EskfSettings) -> float:
+    """The gravity magnitude the filter uses: ``settings.gravity_mps2`` or the calibration's."""
+    return calib.gravity_mps2 if settings.gravity_mps2 is None else settings.gravity_mps2
 
 
 def params_array(settings: EskfSettings, gravity_mps2: float) -> FloatArray:
@@ -293,7 +306,7 @@ def initial_state(calib: Calibration, settings: EskfSettings) -> EskfState:
     cov = np.zeros((COV_LAYERS, ERR_SIZE, ERR_SIZE))
     cov[C_PHI] = np.eye(ERR_SIZE)
     tilt_var = (settings.accel_bias_std_mps2**2 + float(np.mean(calib.accel_var_b)) / calib.n_samples) / (
-        calib.gravity_mps2**2
+        gravity_of(calib, settings) ** 2
     )
     diag = np.empty(ERR_SIZE)
     diag[X_POS : X_POS + 3] = _TINY_STD**2
@@ -398,7 +411,7 @@ def eskf_filter(
     """
     st = initial_state(calib, settings) if state is None else state.copy()
     out, _store = _run(
-        t_s, gyro_b, accel_b, rest_candidate, params_array(settings, calib.gravity_mps2), st, 0
+        t_s, gyro_b, accel_b, rest_candidate, params_array(settings, gravity_of(calib, settings)), st, 0
     )
     return out
 
@@ -438,7 +451,7 @@ def eskf_smooth(
     prediction just before epoch e+1, ``corr_{e+1} + dx_{e+1}``) and applied to the filtered
     nominal: p + dp, v + dv, Exp(dtheta_w) rot_wb, biases + dbias.
     """
-    params = params_array(settings, calib.gravity_mps2)
+    params = params_array(settings, gravity_of(calib, settings))
     st = initial_state(calib, settings)
     t = np.ascontiguousarray(t_s, dtype=np.float64)
     out, store = _run(
