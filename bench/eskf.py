@@ -145,6 +145,15 @@ def accuracy(seeds: range) -> None:
             f" position RMS filter {np.median(rms_f) * 1e3:6.1f} mm,"
             f" smoother {np.median(rms_s) * 1e3:6.1f} mm"
         )
+    print("smoother between epochs (linear interpolation of the corrections), quad-legs 100 Hz:")
+    for period in (0.0, 0.02, 0.05, 0.1):
+        rms = []
+        for seed in seeds:
+            log, truth, calib, rest, path = _sim("quad-legs", seed)
+            s = replace(settings_from_calibration(calib), cov_period_s=period)
+            sm = eskf_smooth(log.t_s, log.gyro_b_radps, log.accel_b_mps2, rest, calib, s)
+            rms.append(float(np.sqrt(np.mean(np.sum((sm.pos_w_m - truth.pos_w_m) ** 2, axis=1)))))
+        print(f"  cov_period_s {period:4.2f}: smoothed position RMS median {np.median(rms) * 1e3:6.1f} mm")
     log, truth, calib, rest, path = _sim("paper-translation", 1)
     fake = rest.copy()
     fake[(log.t_s > 3.65) & (log.t_s <= 3.85)] = True

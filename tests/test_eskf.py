@@ -264,3 +264,34 @@ def test_smoother_reduces_error_in_motion() -> None:
     assert k.size > 100
     assert np.all(sm.pos_std_m[k] <= out.pos_std_m[k] * (1.0 + 1e-9))
     assert np.mean(sm.pos_std_m[k]) < 0.8 * np.mean(out.pos_std_m[k])
+
+
+def test_rts_backward_matches_numpy() -> None:
+    from imunav.kalman.eskf import _run, _store_capacity, params_array
+    from imunav.kalman.eskf_batch import eskf_rts_backward
+    from imunav.kalman.eskf_kernels import N_EPOCHS
+
+    calib, t, gyro, accel, rest = _random_log(11, 400, 0.01, 0.02)
+    s = EskfSettings(cov_period_s=0.02)
+    st = initial_state(calib, s)
+    _out, (ks, phi, pp, pf, dx) = _run(
+        t, gyro, accel, rest, params_array(s, calib.gravity_mps2), st, _store_capacity(t, 0.02)
+    )
+    m = int(st.nom[N_EPOCHS]) + 1
+    corr, std = np.zeros((m, 15)), np.zeros((m, 15))
+    eskf_rts_backward(phi, pp, pf, dx, m, corr, std)
+    # textbook RTS in matrix form; rtol 1e-6: P_p holds variances from 1e-12 (position at the start)
+    # to 1e-3, so solve() and inv() differ by ~cond * eps
+    c_ref = np.zeros((m, 15))
+    ps = pf[m - 1]
+    std_ref = np.zeros((m, 15))
+    std_ref[m - 1] = np.sqrt(np.diag(ps))
+    for e in range(m - 2, -1, -1):
+        C = pf[e] @ phi[e + 1].T @ np.linalg.inv(pp[e + 1])
+        c_ref[e] = C @ (c_ref[e + 1] + dx[e + 1])
+        ps = pf[e] + C @ (ps - pp[e + 1]) @ C.T
+        std_ref[e] = np.sqrt(np.diag(ps))
+    np.testing.assert_allclose(corr, c_ref, rtol=1e-6, atol=1e-12)
+    np.testing.assert_allclose(std, std_ref, rtol=1e-6, atol=1e-12)
+    assert ks[0] == 0
+    assert np.all(np.diff(ks[:m]) > 0)
