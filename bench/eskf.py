@@ -4,8 +4,8 @@ Run from the repository root::
 
     PYTHONPATH=src python bench/eskf.py [--quick]
 
-1. samples/s of ``eskf_kernel`` (via eskf_filter) on a 10^6-sample log (1 kHz, rest / motion
-   alternating) against ``gyro_kf_kernel`` + ``accel_kf_kernel`` (via gyro_filter / accel_filter,
+1. samples/s of ``eskf_kernel`` (via eskf_filter) on a 10^6-sample log (1 kHz and 100 Hz, rest /
+   motion alternating) against ``gyro_kf_kernel`` + ``accel_kf_kernel`` (via gyro_filter / accel_filter,
    the kf-zvc filters) in the same run, for several covariance periods; ratio ESKF / paper KFs.
 2. exactness of the covariance period: end-position difference against every-sample
    propagation (cov_period_s = 0) on simulated scenarios, and the end error of each.
@@ -47,8 +47,8 @@ def median_time(fn: Callable[[], Any], repeat: int) -> float:
     return statistics.median(times)
 
 
-def speed(n: int, repeat: int) -> None:
-    log = rest_motion_log(n, 1000.0, seed=1)
+def speed(n: int, repeat: int, rate_hz: float) -> None:
+    log = rest_motion_log(n, rate_hz, seed=1)
     calib = calibrate(log)
     still = detect_stationary(log.t_s, log.gyro_b_radps, log.accel_b_mps2, calib, StationarySettings())
     rate_b = log.gyro_b_radps - calib.gyro_bias_b_radps
@@ -61,7 +61,7 @@ def speed(n: int, repeat: int) -> None:
 
     paper()
     t_paper = median_time(paper, repeat)
-    print(f"n = {n}, 1 kHz, {still.mean():.0%} rest candidates")
+    print(f"n = {n}, {rate_hz:.0f} Hz, {still.mean():.0%} rest candidates")
     print(f"paper gyro+accel KFs: {n / t_paper / 1e6:6.2f} M samples/s")
     base = settings_from_calibration(calib)
     for period in (0.0, 0.005, 0.01, 0.02, 0.05, 0.1):
@@ -168,7 +168,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="10^5 samples, 3 seeds")
     args = parser.parse_args()
-    speed(100_000 if args.quick else 1_000_000, 3 if args.quick else 5)
+    for rate_hz in (1000.0, 100.0):
+        speed(100_000 if args.quick else 1_000_000, 3 if args.quick else 5, rate_hz)
     seeds = range(3) if args.quick else range(10)
     exactness(seeds)
     accuracy(seeds)

@@ -254,27 +254,53 @@ def eskf_predict(
 
 
 @kernel(inline="always")
+def _phi_row_span(i: int) -> tuple[int, int]:
+    """Columns [lo, hi) where row i of the accumulated Phi can be nonzero; (i, i) for unit rows."""
+    if i < X_VEL:
+        return 0, ERR_SIZE
+    if i < X_ATT:
+        return X_VEL, ERR_SIZE
+    if i < X_BG:
+        return X_ATT, X_BA
+    return i, i
+
+
+@kernel(inline="always")
 def eskf_propagate_covariance(nom: NDArray[np.float64], cov: NDArray[np.float64]) -> None:
-    """P <- Phi P Phi^T + (Phi Qs Phi^T + Qs) / 2 at a covariance epoch; reset Phi = I, Qs = 0."""
+    """P <- Phi P Phi^T + (Phi Qs Phi^T + Qs) / 2 at a covariance epoch; reset Phi = I, Qs = 0.
+
+    Uses the structure of Phi (see eskf_predict): rows of dp span all columns, rows of dv columns
+    3..14, rows of dtheta columns 6..11, the bias rows are unit rows; the skipped terms are zeros.
+    """
     P = cov[C_P]
     phi = cov[C_PHI]
     W = cov[C_W]
     # W = Phi (P + Qs / 2)
     for i in range(ERR_SIZE):
+        lo, hi = _phi_row_span(i)
         for j in range(ERR_SIZE):
-            s = 0.0
-            for m in range(ERR_SIZE):
-                pm = P[m, j]
-                if m == j:
-                    pm += 0.5 * nom[N_QSUM + m]
-                s += phi[i, m] * pm
+            if lo == hi:  # a bias row: unit row
+                s = P[i, j]
+                if i == j:
+                    s += 0.5 * nom[N_QSUM + i]
+            else:
+                s = 0.0
+                for m in range(lo, hi):
+                    pm = P[m, j]
+                    if m == j:
+                        pm += 0.5 * nom[N_QSUM + m]
+                    s += phi[i, m] * pm
             W[i, j] = s
     # P = W Phi^T + Qs / 2
-    for i in range(ERR_SIZE):
-        for j in range(i, ERR_SIZE):
-            s = 0.0
-            for m in range(ERR_SIZE):
-                s += W[i, m] * phi[j, m]
+    for j in range(ERR_SIZE):
+        lo, hi = _phi_row_span(j)
+        for i in range(j + 1):
+            if lo == hi:
+                s = W[i, j]
+            else:
+                s = 0.0
+                for m in range(lo, hi):
+                    s += W[i, m] * phi[j, m]
             P[i, j] = s
     for i in range(ERR_SIZE):
         P[i, i] += 0.5 * nom[N_QSUM + i]
