@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
 from fastlogs import rest_motion_log  # noqa: E402
-from imunav import bias, pipeline, stationary, zvc  # noqa: E402
+from imunav import bias, navbuffer, navloop, pipeline, stationary, zvc  # noqa: E402
 from imunav.calibrate import calibrate  # noqa: E402
 from imunav.kalman import AccelKfSettings, GyroKfSettings, accel_noise, gyro_noise  # noqa: E402
 from imunav.methods import get_method  # noqa: E402
@@ -94,8 +94,8 @@ def stages(log: ImuLog, repeat: int) -> dict[str, float]:
         buf = pipeline._buffer(
             calib, m, s, window=w, min_len=200, cal_hi=cal_hi, rate_hz=1000.0, zvc_window=300
         )
-        pipeline.offline_kernel(
-            pipeline.method_token(m, s),
+        navloop.offline_kernel(
+            navbuffer.method_token(m, s),
             buf,
             t,
             g,

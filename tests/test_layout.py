@@ -37,38 +37,32 @@ LAYERS: tuple[tuple[str, frozenset[str]], ...] = (
                 "stationary",
                 "zvc",
                 "strapdown",
-                "poses",
                 "bias",
                 "kalman",
+                "navbuffer",
+                "navloop",
                 "pipeline",
                 "settings",
                 "methods",
                 "presets",
                 "streaming",
-                "fastpath",
+                "gaps",
+                "quality",
+                "noise",
             }
         ),
     ),
     # sim: simulated logs are a data source, and sim.io writes them through writers
-    ("readers+writers", frozenset({"readers", "writers", "sim"})),
+    ("readers+writers", frozenset({"readers", "writers", "_floattext", "sim"})),
     ("evaluation", frozenset({"evaluate"})),
     ("public API", frozenset({"imunav"})),
     ("report+apps", frozenset({"report", "apps", "warmup"})),
-    ("cli", frozenset({"cli"})),
+    ("cli", frozenset({"cli", "cli_checks", "cli_fleet"})),
 )
 
-#: The one known cycle, being removed by the core rewrite (fastpath.py goes away). Drop this
-#: exemption (and the xfail test below) when it is gone.
-KNOWN_CYCLE = frozenset({"imunav.fastpath", "imunav.poses"})
-
-#: The one known long module: fastpath.py is being removed by the core rewrite. Drop the exemption
-#: (and the xfail test below) when it is gone.
-KNOWN_LONG = frozenset({"imunav.fastpath"})
-
 #: Modules ``import imunav`` must not load: heavy or optional, imported inside the functions that
-#: need them. scipy.signal is loaded today by strapdown.py at module level (core, being rewritten).
-HEAVY = ("scipy.signal", "matplotlib", "rosbags", "pyulog")
-HEAVY_KNOWN = {"scipy.signal": "strapdown.py imports scipy.signal at module level (core rewrite will fix)"}
+#: need them.
+HEAVY = ("scipy.signal", "matplotlib", "rosbags", "pyulog", "pymavlink", "dask", "distributed")
 
 
 def _modules() -> dict[str, Path]:
@@ -169,33 +163,15 @@ def test_the_checker_sees_function_level_imports() -> None:
     assert "imunav.report.reproduce" in GRAPH["imunav.cli"]
 
 
-def test_no_import_cycles_besides_the_known_one() -> None:
-    cycles = [sorted(c) for c in _cycles(GRAPH) if c != KNOWN_CYCLE]
+def test_no_import_cycles() -> None:
+    cycles = [sorted(c) for c in _cycles(GRAPH)]
     assert not cycles, f"import cycles: {cycles}"
 
 
-@pytest.mark.xfail(
-    strict=True, reason="fastpath <-> poses: removed by the core rewrite; then drop KNOWN_CYCLE"
-)
-def test_the_known_fastpath_poses_cycle_is_gone() -> None:
-    assert KNOWN_CYCLE not in _cycles(GRAPH)
-
-
-def _long_modules() -> dict[str, int]:
+def test_no_module_over_500_lines() -> None:
     lines = {m: len(p.read_text(encoding="utf-8").splitlines()) for m, p in MODULES.items()}
-    return {m: n for m, n in lines.items() if n > MAX_LINES}
-
-
-def test_no_module_over_500_lines_besides_the_known_one() -> None:
-    long = {m: n for m, n in _long_modules().items() if m not in KNOWN_LONG}
+    long = {m: n for m, n in lines.items() if n > MAX_LINES}
     assert not long, f"modules over {MAX_LINES} lines: {long}"
-
-
-@pytest.mark.xfail(
-    strict=True, reason="fastpath.py (~900 lines): removed by the core rewrite; then drop KNOWN_LONG"
-)
-def test_the_known_long_module_is_gone() -> None:
-    assert not KNOWN_LONG & set(_long_modules())
 
 
 def test_every_module_has_a_layer() -> None:
@@ -236,15 +212,7 @@ def loaded() -> set[str]:
     return _loaded_by_import_imunav()
 
 
-@pytest.mark.parametrize(
-    "heavy",
-    [
-        pytest.param(h, marks=pytest.mark.xfail(strict=True, reason=HEAVY_KNOWN[h]))
-        if h in HEAVY_KNOWN
-        else h
-        for h in HEAVY
-    ],
-)
+@pytest.mark.parametrize("heavy", HEAVY)
 def test_import_imunav_stays_light(loaded: set[str], heavy: str) -> None:
     assert "imunav.pipeline" in loaded  # the import worked and brought the core in
     hits = sorted(m for m in loaded if m == heavy or m.startswith(heavy + "."))

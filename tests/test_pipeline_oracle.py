@@ -29,6 +29,8 @@ from imunav.zvc import ZvcSettings
 from oracles.staged import OracleResult, navigate_oracle
 
 ATOL = 1e-9
+#: The methods of the fused loop (the error-state filter has its own oracle: tests/test_eskf.py).
+PAPER_METHODS = sorted(m for m, spec in METHODS.items() if not spec.eskf)
 LOGS = {
     "500Hz": lambda: rest_motion_log(9_000, 500.0, seed=1),
     "200Hz-jitter": lambda: rest_motion_log(4_000, 200.0, seed=2, jitter=0.2),
@@ -76,7 +78,7 @@ def nav_settings(draw: st.DrawFn) -> NavSettings:
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     name=st.sampled_from(sorted(LOGS)),
-    method=st.sampled_from(sorted(METHODS)),
+    method=st.sampled_from(PAPER_METHODS),
     s=nav_settings(),
     causal=st.booleans(),
     given_calibration=st.booleans(),
@@ -109,7 +111,7 @@ def _stream(nav: Navigator, log: ImuLog, seed: int) -> NavChunk:
     return NavChunk(*(np.concatenate(parts) for parts in zip(*chunks, strict=True)))
 
 
-@pytest.mark.parametrize("method", sorted(METHODS))
+@pytest.mark.parametrize("method", PAPER_METHODS)
 @pytest.mark.parametrize("mode", ["zupt", "literal"])
 def test_navigator_equals_the_causal_oracle(method: str, mode: str) -> None:
     """The Navigator against the oracle directly (not only against navigate(causal=True))."""

@@ -59,7 +59,7 @@ def test_run_acceptance_scores_are_the_navigated_errors(tmp_path: Path) -> None:
     flight = result["checks"]["long-flight"]
     assert set(flight["scores"]) >= {"raw", "kf-zvc"}
     assert (acc.FUSION in flight["scores"]) == acc._have_fusion()
-    table = acc.markdown_table(result)
+    table = acc.result_table(result)
     assert table.splitlines()[0].startswith("| check [unit] | target median (p90) | raw | kf-zvc |")
     assert "long-flight 20 s" in table
     rows = acc.summary_rows(result)

@@ -22,12 +22,17 @@ Time
 
 Public API
 ----------
-``read(path)`` -> :class:`ImuLog`; ``navigate(log, method="kf-zvc")`` -> :class:`Trajectory`;
+``read(path)`` -> :class:`ImuLog`; ``calibrate(log)`` -> :class:`Calibration`;
+``navigate(log, method="kf-zvc", settings=NavSettings(...))`` -> :class:`Trajectory`;
 ``write(traj, path)``; ``simulate(...)``; ``evaluate(traj, truth)``; ``Navigator`` (streaming).
+The settings of every stage (``StaticSettings``, ``StationarySettings``, ``GyroKfSettings``,
+``AccelKfSettings``, ``ZvcSettings``, ``LpfSettings``) and the named ``PRESETS`` build a
+:class:`NavSettings`. The package layout is in ``docs/architecture.md``.
 """
 
 from __future__ import annotations
 
+from imunav.calibrate import calibrate
 from imunav.errors import (
     CalibrationError,
     EvaluationError,
@@ -40,9 +45,18 @@ from imunav.errors import (
 )
 from imunav.evaluate import EvaluationReport, evaluate
 from imunav.pipeline import navigate
+from imunav.presets import PRESETS, get_preset
 from imunav.readers import read, read_truth
 from imunav.records import Calibration, GroundTruth, ImuLog, Trajectory
-from imunav.settings import NavSettings
+from imunav.settings import (
+    AccelKfSettings,
+    GyroKfSettings,
+    LpfSettings,
+    NavSettings,
+    StaticSettings,
+    StationarySettings,
+    ZvcSettings,
+)
 from imunav.sim import SensorErrors, simulate
 from imunav.streaming import Navigator
 from imunav.writers import write, write_summary
@@ -50,24 +64,33 @@ from imunav.writers import write, write_summary
 __version__ = "0.1.0"
 
 __all__ = [
+    "PRESETS",
+    "AccelKfSettings",
     "Calibration",
     "CalibrationError",
     "EvaluationError",
     "EvaluationReport",
     "GroundTruth",
+    "GyroKfSettings",
     "ImuLog",
     "ImuNavError",
     "ImuNavWarning",
+    "LpfSettings",
     "NavSettings",
     "Navigator",
     "ReaderError",
     "RecordError",
     "SensorErrors",
     "SettingsError",
+    "StaticSettings",
+    "StationarySettings",
     "Trajectory",
     "UnitsError",
+    "ZvcSettings",
     "__version__",
+    "calibrate",
     "evaluate",
+    "get_preset",
     "navigate",
     "read",
     "read_truth",

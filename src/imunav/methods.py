@@ -8,6 +8,10 @@ lpf        the paper's low-pass baseline: Butterworth on gyro and accel, then as
 kf         the paper's per-axis Kalman filters, no stationary compensation (predict only)
 kf-zvc     the full paper method: filters + stationary detection (Alg. 1) + ZVC (Alg. 2)
            + offline linear detrending (default)
+eskf       beyond the paper: a 15-state error-state Kalman filter; the rest candidates of Alg. 1
+           are accepted only when the filter's own prediction agrees (chi-squared gate), then
+           zero-velocity, zero-rate and gravity-direction updates; gravity aiding in motion with
+           acceleration rejection; RTS-smoothed offline (imunav.kalman.eskf)
 =========  =========================================================================
 """
 
@@ -28,6 +32,7 @@ class Method:
     kalman: bool = False
     zvc: bool = False
     detrend: bool = False
+    eskf: bool = False
 
 
 METHODS: dict[str, Method] = {
@@ -42,6 +47,11 @@ METHODS: dict[str, Method] = {
             kalman=True,
             zvc=True,
             detrend=True,
+        ),
+        Method(
+            "eskf",
+            "error-state Kalman filter, innovation-gated rest updates, gravity aiding, RTS smoother",
+            eskf=True,
         ),
     )
 }

@@ -265,6 +265,8 @@ class Trajectory:
         What the filters (or the integrator) integrated: the body rate, rad/s, and the
         gravity-free world acceleration, m/s^2, less the filters' own bias states
         (``navigate(..., intermediates=True)``; the paper's Fig. 3-4).
+    pos_std_m : (n, 3), optional
+        Position standard deviation per world axis from the filter's covariance, m (``eskf``).
     calibration : Calibration, optional
     meta : mapping
     """
@@ -279,6 +281,7 @@ class Trajectory:
     accel_bias_w_mps2: FloatArray | None = None
     compensated_rate_b_radps: FloatArray | None = None
     compensated_accel_w_mps2: FloatArray | None = None
+    pos_std_m: FloatArray | None = None
     calibration: Calibration | None = None
     meta: Mapping[str, Any] = field(default_factory=dict)
 
@@ -293,6 +296,7 @@ class Trajectory:
             "accel_bias_w_mps2",
             "compensated_rate_b_radps",
             "compensated_accel_w_mps2",
+            "pos_std_m",
         ):
             if getattr(self, name) is not None:
                 object.__setattr__(self, name, as_vector_series(name, getattr(self, name), n))

@@ -9,8 +9,10 @@ import the composer (:mod:`imunav.pipeline`). Named sets for kinds of motion are
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal
 
 from imunav.calibrate import StaticSettings
+from imunav.kalman.eskf import EskfSettings
 from imunav.kalman.models import AccelKfSettings, GyroKfSettings
 from imunav.stationary import StationarySettings
 from imunav.strapdown import LpfSettings
@@ -18,6 +20,7 @@ from imunav.zvc import ZvcSettings
 
 __all__ = [
     "AccelKfSettings",
+    "EskfSettings",
     "GyroKfSettings",
     "LpfSettings",
     "NavSettings",
@@ -43,6 +46,12 @@ class NavSettings:
         Zero-velocity compensation (paper Alg. 2) and detrending.
     lpf : LpfSettings
         The low-pass baseline (paper §3.3).
+    eskf : EskfSettings
+        The error-state filter (``method="eskf"``); its noise comes from the static period
+        unless ``eskf_noise="given"``.
+    eskf_noise : {"static", "given"}
+        ``"static"``: the noise densities from the static period's variances; ``"given"``: as in
+        ``eskf`` (e.g. from a Kalibr imu.yaml: :func:`imunav.kalman.eskf.settings_from_kalibr`).
     """
 
     static: StaticSettings = field(default_factory=StaticSettings)
@@ -51,3 +60,5 @@ class NavSettings:
     accel_kf: AccelKfSettings = field(default_factory=AccelKfSettings)
     zvc: ZvcSettings = field(default_factory=ZvcSettings)
     lpf: LpfSettings = field(default_factory=LpfSettings)
+    eskf: EskfSettings = field(default_factory=EskfSettings)
+    eskf_noise: Literal["static", "given"] = "static"

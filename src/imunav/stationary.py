@@ -231,6 +231,9 @@ def detect_step(
     w = int(dp[po + DP_W])
     std_mean = dp[po + DP_STDMEAN] > 0.0
     th_norm = dp[po + DP_THNORM]
+    th_m0 = dp[po + DP_THMEAN]
+    th_m1 = dp[po + DP_THMEAN + 1]
+    th_m2 = dp[po + DP_THMEAN + 2]
     k = int(ds[so + DS_K])
     ds[so + DS_K] = k + 1
     slot = DS_RING + N_SIGNALS * ring_index(k, w)
@@ -277,7 +280,7 @@ def detect_step(
             mu = fdiv(s, cnt)
             if j < 6:
                 still = _below(dp, po, j, max(fdiv(s2, cnt) - mu * mu, 0.0))
-                th_mean = dp[po + DP_THMEAN + min(j, 2)]
+                th_mean = th_m0 if j == 0 else (th_m1 if j == 1 else th_m2)
                 if still and j < 3 and std_mean:
                     still = abs(mu) < th_mean
             elif std_mean:

@@ -2,9 +2,9 @@
 
 The navigator is causal. It first buffers samples until the static period at the start is known
 (the rule of :func:`imunav.calibrate.find_static_period`, applied to what has arrived), then runs
-the fused causal kernel of :mod:`imunav.fastpath` -- the kernel ``navigate(log, causal=True)``
-runs -- one sample or one chunk at a time, carrying its state (filters, detector sums and ring
-buffer) between calls. Memory is O(1): the detector window and, until calibration, the buffer
+the causal kernel of :mod:`imunav.navloop` -- the kernel ``navigate(log, causal=True)`` runs --
+one sample or one chunk at a time, carrying its buffer (every stage's state: filters, detector
+sums and ring buffer) between calls. Memory is O(1): the detector window and, until calibration, the buffer
 (bounded by ``StaticSettings.max_duration_s``, or by a larger chunk handed to it at once).
 
 What is returned
@@ -35,7 +35,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from imunav import pipeline
+from imunav import navbuffer, navloop, pipeline
 from imunav._types import BoolArray, FloatArray
 from imunav.calibrate import StaticSettings, calibrate, find_static_period
 from imunav.errors import RecordError, SettingsError
@@ -129,7 +129,7 @@ class Navigator:
     Parameters
     ----------
     method : str
-        Any method of :func:`imunav.pipeline.navigate` (see :mod:`imunav.methods`).
+        A method of :func:`imunav.pipeline.navigate` (see :mod:`imunav.methods`); all but ``eskf``.
     settings : NavSettings, optional
     check_every : int, optional
         While calibrating, how many samples pass between two checks of the static-period rule
@@ -151,6 +151,11 @@ class Navigator:
     ) -> None:
         self._method = get_method(method)
         self._settings = settings or NavSettings()
+        if self._method.eskf:
+            raise SettingsError(
+                "the streaming navigator does not run 'eskf' yet; navigate(log, 'eskf', causal=True) "
+                "gives its causal trajectory"
+            )
         if check_every is not None and check_every < 1:
             raise SettingsError(f"check_every must be >= 1, got {check_every}")
         self._check_every = check_every
@@ -207,7 +212,7 @@ class Navigator:
                 bool(chunk.stationary[0]),
                 bool(chunk.calibrated[0]),
             )
-        code = pipeline.causal_one(self._token, self._state, t, gyro, accel)
+        code = navloop.causal_one(self._token, self._state, t, gyro, accel)
         if code < 0:  # (checked above; the kernel checks again and leaves its state untouched)
             raise RecordError(f"non-finite sample at t={t}")
         self._t_last = t
@@ -267,7 +272,7 @@ class Navigator:
         cal_hi = int(np.searchsorted(log.t_s, calib.stop_s, side="right"))
         self._calibration = calib
         self._token, self._state = pipeline.causal_buffer(log, calib, self._method, self._settings, cal_hi)
-        self._out = pipeline.block(self._state, pipeline.B_NAV)[pipeline.N_OUT : pipeline.N_OUT + 9]
+        self._out = navbuffer.block(self._state, navbuffer.B_NAV)[navbuffer.N_OUT : navbuffer.N_OUT + 9]
         everything = self._run(log.t_s, log.gyro_b_radps, log.accel_b_mps2)
         self._backfill = _part(everything, slice(0, n_before))
         self._buf_t = np.empty(0)

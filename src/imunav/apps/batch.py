@@ -159,11 +159,7 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
     ``method``, ``preset``, ``causal`` and ``override`` (``[[key, value], ...]``).
     """
     from imunav import navigate, read, write
-
-    try:
-        from imunav.apps.summary import run_summary  # type: ignore[import-not-found,unused-ignore]
-    except ImportError:
-        from imunav.summary import run_summary
+    from imunav.apps.summary import run_summary
     from imunav.presets import get_preset
     from imunav.writers import to_jsonable
 

@@ -51,7 +51,7 @@ def _walk(out_dir: Path, out: TextIO) -> None:
     wdir.mkdir(parents=True, exist_ok=True)
     rows = []
     for name in METHODS:
-        traj = navigate(log, name, get_preset("foot"))
+        traj = navigate(log, name, get_preset("foot"), intermediates=name == "kf-zvc")
         write(traj, wdir / f"{name}.tum")
         if name == "kf-zvc":
             plot_run(log, traj, wdir / "figures")
@@ -89,7 +89,7 @@ def run_demo(out_dir: Path, out: TextIO, *, reproduce_seeds: int = 10) -> int:
     print(f"== embedded sample: {src.name} (simulated, ground truth known)", file=out)
     rows = []
     for name in METHODS:
-        traj = navigate(log, name)
+        traj = navigate(log, name, intermediates=name == "kf-zvc")
         mdir = out_dir / SAMPLE / name
         mdir.mkdir(parents=True, exist_ok=True)
         write(traj, mdir / "trajectory.tum")

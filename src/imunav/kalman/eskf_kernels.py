@@ -36,8 +36,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from imunav._numba import kernel
-from imunav.kalman.kernels import fdiv
+from imunav._numba import fdiv, kernel
 
 # --- error-state indices
 X_POS, X_VEL, X_ATT, X_BG, X_BA = 0, 3, 6, 9, 12

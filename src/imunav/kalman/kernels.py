@@ -4,7 +4,7 @@ One kernel serves batch and streaming: the filter state lives in a flat float64 
 kernel reads and writes, so a log can be processed in one call or chunk by chunk with identical
 numbers. The per-sample steps (:func:`gyro_step`, :func:`accel_step`) are the only
 implementation of the filters' maths; the loops below, the fused navigation kernels of
-:mod:`imunav.fastpath` and the streaming :class:`~imunav.streaming.Navigator` all call them.
+:mod:`imunav.navloop` and the streaming :class:`~imunav.streaming.Navigator` all call them.
 :mod:`imunav.kalman.reference` holds the plain matrix-form loop these are tested against.
 
 State layouts (indices into the state array; the parameter layouts GP_*, AP_* below):

@@ -402,16 +402,13 @@ def _cell(st: dict[str, Any]) -> str:
     return text
 
 
-def markdown_table(result: dict[str, Any]) -> str:
+def result_table(result: dict[str, Any]) -> str:
     """Rows: checks; columns: methods (and imufusion); cells: median (p90), flags, ✓ when on target."""
     rows = summary_rows(result)
     columns = list(result["methods"])
     if any(FUSION in r for r in rows.values()):
         columns.append(FUSION)
-    lines = [
-        "| check [unit] | target median (p90) | " + " | ".join(columns) + " |",
-        "|" + "---|" * (len(columns) + 2),
-    ]
+    rows_out = []
     for name, per_method in rows.items():
         entry = result["checks"][name]
         if name == "long-flight":
@@ -422,14 +419,14 @@ def markdown_table(result: dict[str, Any]) -> str:
             target = f"{entry['target_median']:g}" + (f" ({p90:g})" if math.isfinite(p90) else "")
             label = f"{name} [{entry['unit']}]"
         cells = [_cell(per_method[c]) if c in per_method else "" for c in columns]
-        lines.append(f"| {label} | {target} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+        rows_out.append([label, target, *cells])
+    return markdown_table(["check [unit]", "target median (p90)", *columns], rows_out)
 
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m imunav.report.acceptance [SEEDS] [--methods a,b] [--long-s S] [--json PATH]``.
 
-    Prints the markdown table of :func:`markdown_table` and writes the scores and statistics as JSON
+    Prints the markdown table of :func:`result_table` and writes the scores and statistics as JSON
     (default ``out/acceptance.json``). ``--variants`` prints the older settings-variant table instead.
     """
     import argparse
@@ -464,7 +461,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     elapsed = time.perf_counter() - t0
     print(f"Monte-Carlo acceptance, {args.seeds} seeds per check: median (90th percentile)\n")
-    print(markdown_table(result))
+    print(result_table(result))
     print(f"\n({elapsed:.0f} s)")
     result["summary"] = summary_rows(result)
     result["elapsed_s"] = elapsed

@@ -94,9 +94,9 @@ def _pos_metrics(out: Metrics, prefix: str, ev: EvaluationReport) -> None:
 
 def run_static(seed: int, settings: NavSettings) -> tuple[Metrics, Run]:
     log, truth = _simulate("paper-static", seed)
-    traj = navigate(log, "kf-zvc", settings)
+    traj = navigate(log, "kf-zvc", settings, intermediates=True)
     n0 = log.t_s.size - traj.t_s.size
-    rate, acc_w = compensated_signals(log, traj)
+    rate, acc_w = compensated_signals(traj)
     acc_w[:, 2] += traj.calibration.gravity_mps2 if traj.calibration is not None else 0.0
     signals = {
         "raw_gyro": log.gyro_b_radps[n0:],
@@ -117,7 +117,7 @@ def _roll_trajs(log: ImuLog, settings: NavSettings) -> dict[str, Trajectory]:
     assert kf.calibration is not None
     return {
         "kf": kf,
-        "kf-zvc": navigate(log, "kf-zvc", settings),
+        "kf-zvc": navigate(log, "kf-zvc", settings, intermediates=True),
         "kf (no bias compensation)": navigate(log, "kf", settings, calibration=uncompensated(kf.calibration)),
     }
 
@@ -152,7 +152,7 @@ def run_translation(seed: int, settings: NavSettings) -> tuple[Metrics, Run]:
         "lpf": lpf,
         "lpf (no calibration)": navigate(log, "lpf", settings, calibration=uncompensated(lpf.calibration)),
         "kf": navigate(log, "kf", settings),
-        "kf-zvc": navigate(log, "kf-zvc", settings),
+        "kf-zvc": navigate(log, "kf-zvc", settings, intermediates=True),
         "kf-zvc (tilt held)": navigate(log, "kf-zvc", held),
     }
     out: Metrics = {"translation.samples": float(len(log)), "translation.rate_hz": log.rate_hz}

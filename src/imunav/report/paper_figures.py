@@ -73,7 +73,7 @@ def fig3_static_gyro(run: Run, path: str | Path) -> Path:
     plt = _pyplot()
     traj = run.trajs["kf-zvc"]
     n0 = run.log.t_s.size - traj.t_s.size
-    rate, _acc = compensated_signals(run.log, traj)
+    rate, _acc = compensated_signals(traj)
     k = _iterations(traj)
     fig, axs = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
     _triad(axs[0], k, run.log.gyro_b_radps[n0:], "(a) gyroscope signal, raw", "rate [rad/s]")
@@ -91,7 +91,7 @@ def fig4_static_accel(run: Run, path: str | Path) -> Path:
     plt = _pyplot()
     traj = run.trajs["kf-zvc"]
     n0 = run.log.t_s.size - traj.t_s.size
-    _rate, acc_w = compensated_signals(run.log, traj)
+    _rate, acc_w = compensated_signals(traj)
     g = traj.calibration.gravity_mps2 if traj.calibration is not None else 0.0
     shown = acc_w.copy()
     shown[:, 2] += g  # the paper's Fig. 4 (b) keeps gravity on Z (9.812 m/s^2)
@@ -164,7 +164,7 @@ def fig6_translation(run: Run, path: str | Path, *, lpf_labels: Sequence[str] = 
     plt = _pyplot()
     kfz = run.trajs["kf-zvc"]
     n0 = run.log.t_s.size - kfz.t_s.size
-    _rate, acc_w = compensated_signals(run.log, kfz)
+    _rate, acc_w = compensated_signals(kfz)
     k = _iterations(kfz)
     tpos = run.truth.pos_w_m[run.truth.t_s.size - kfz.t_s.size :]
     fig, axs = plt.subplots(2, 2, figsize=(12, 8))

@@ -7,9 +7,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from imunav.errors import SettingsError
 from imunav.records import BoolArray, FloatArray, ImuLog, Trajectory
 from imunav.stationary import stationary_runs
-from imunav.strapdown import world_acceleration
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -33,19 +33,19 @@ def shade_stationary(ax: Axes, t_s: FloatArray, stationary: BoolArray) -> None:
         ax.axvspan(t_s[a], t_s[b - 1], color="0.85", lw=0, label="stationary" if i == 0 else None)
 
 
-def compensated_signals(log: ImuLog, traj: Trajectory) -> tuple[FloatArray, FloatArray]:
-    """Body rates and world acceleration as the filters used them (biases removed, zero at rest)."""
-    n0 = log.t_s.size - traj.t_s.size
-    gyro = log.gyro_b_radps[n0:]
-    accel = log.accel_b_mps2[n0:]
-    bias = traj.gyro_bias_b_radps if traj.gyro_bias_b_radps is not None else 0.0
-    rate = gyro - bias
-    g = traj.calibration.gravity_mps2 if traj.calibration is not None else float(np.linalg.norm(accel[0]))
-    acc_w = world_acceleration(traj.t_s, traj.euler_rad, rate, accel, g)
-    if traj.accel_bias_w_mps2 is not None:
-        acc_w = acc_w - traj.accel_bias_w_mps2
-    if traj.method == "kf-zvc":
-        rate = rate.copy()
+def compensated_signals(traj: Trajectory) -> tuple[FloatArray, FloatArray]:
+    """Body rates and world acceleration as the filters used them (biases removed, zero at rest).
+
+    Read from the run itself (``navigate(..., intermediates=True)``); with ZVC they are zero
+    where the body was at rest, as the paper's Fig. 3-4 show them.
+    """
+    from imunav.methods import get_method
+
+    if traj.compensated_rate_b_radps is None or traj.compensated_accel_w_mps2 is None:
+        raise SettingsError("the compensated signals need navigate(..., intermediates=True)")
+    rate = np.array(traj.compensated_rate_b_radps)
+    acc_w = np.array(traj.compensated_accel_w_mps2)
+    if get_method(traj.method).zvc:
         rate[traj.stationary] = 0.0
         acc_w[traj.stationary] = 0.0
     return rate, acc_w
@@ -60,7 +60,7 @@ def plot_run(
     out.mkdir(parents=True, exist_ok=True)
     t = traj.t_s - traj.t_s[0]
     n0 = log.t_s.size - traj.t_s.size
-    rate, acc_w = compensated_signals(log, traj)
+    rate, acc_w = compensated_signals(traj)
     paths: list[Path] = []
 
     def save(fig: Any, name: str) -> None:

@@ -1,0 +1,121 @@
+"""The navigation buffer: every stage's parameters and state in one float64 array, and the method token.
+
+Each stage owns the layout of its blocks (index constants in its module: ``DP_*``/``DS_*`` in
+:mod:`imunav.stationary`, ``GP_*``/``G_*``/``AP_*``/``A_*`` in :mod:`imunav.kalman.kernels`,
+``SD_*``/``LP_*``/``LS_*`` in :mod:`imunav.strapdown`, ``ZP_*``/``ZS_*`` in :mod:`imunav.zvc`);
+this module only says where each block starts (a header of (start, stop) pairs) and holds the
+composer's own small block (``N_*``). The kernels hand every stage the buffer and its block's
+offset, never a view: a view (which shares the buffer's reference count) used on only some paths
+keeps numba from pruning the reference counting of every array in the loop, two atomic
+operations per array per sample.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from imunav._numba import kernel
+from imunav._types import FloatArray
+from imunav.methods import Method
+from imunav.settings import NavSettings
+
+# ---- the composer's own block: switches, constants, per-run state -------------------------------
+N_LITERAL_ACCEL, N_DB_TH, N_GRAV, N_MU0, N_CALHI, N_MINLEN = 3, 7, 8, 9, 12, 13
+# state: onset count, the stationary run's specific-force sum (3) and count, the last outputs
+# (pos, vel, euler), the dead-banded velocity (3), its position (3), time, started
+N_RUN, N_TS, N_TN, N_OUT, N_DBV, N_DBP, N_DBT, N_DBSTARTED = 14, 15, 18, 19, 28, 31, 34, 35
+NAV_SIZE = 36
+
+#: The method's stages, as bits of a code that the kernels see as the ndim - 1 of a zero-size
+#: ``token`` array (:func:`method_token`): numba compiles (and caches) one version of each kernel
+#: per method, with the stages the method does not run removed from the loop.
+S_KALMAN, S_LOWPASS, S_LITERAL, S_ZVC = 1, 2, 4, 8
+
+
+def method_token(method: Method, settings: NavSettings) -> NDArray[np.float64]:
+    """The zero-size array whose number of dimensions tells the kernels which stages run."""
+    code = S_KALMAN * method.kalman + S_LOWPASS * method.lowpass + S_ZVC * method.zvc
+    if method.zvc and settings.zvc.mode == "literal":
+        code += S_LITERAL
+    return np.empty((0,) * (1 + code))
+
+
+@kernel(inline="always")
+def switches(token: NDArray[np.float64]) -> tuple[bool, bool, bool, bool]:
+    """(kalman, lowpass, literal Alg. 2, ZVC) from the token's type: constants once compiled."""
+    code = token.ndim - 1
+    return (code & S_KALMAN) != 0, (code & S_LOWPASS) != 0, (code & S_LITERAL) != 0, (code & S_ZVC) != 0
+
+
+#: The blocks of the navigation buffer, in order (``B_*`` index this tuple).
+BLOCK_NAMES = (
+    "nav",
+    "detector_p",
+    "detector_s",
+    "gyro_p",
+    "gyro_s",
+    "accel_p",
+    "accel_s",
+    "strapdown",
+    "lowpass_p",
+    "lowpass_s",
+    "alg2_rate_p",
+    "alg2_rate_s",
+    "alg2_accel_p",
+    "alg2_accel_s",
+)
+B_NAV, B_DP, B_DS, B_GP, B_GS, B_AP, B_AS, B_SD, B_LP, B_LS, B_ZGP, B_ZGS, B_ZAP, B_ZAS = range(14)
+HEADER = 2 * len(BLOCK_NAMES)
+
+
+class Blocks:
+    """Builds the navigation buffer from each stage's parameter and state arrays."""
+
+    def __init__(self, **blocks: FloatArray) -> None:
+        unknown = set(blocks) - set(BLOCK_NAMES)
+        if unknown:
+            raise KeyError(f"unknown blocks {sorted(unknown)}")
+        self.blocks = {name: blocks.get(name, np.zeros(0)) for name in BLOCK_NAMES}
+
+    def pack(self) -> FloatArray:
+        """One float64 buffer: (start, stop) of every block, then the blocks."""
+        sizes = [self.blocks[name].size for name in BLOCK_NAMES]
+        buf = np.zeros(HEADER + sum(sizes))
+        at = HEADER
+        for i, name in enumerate(BLOCK_NAMES):
+            buf[2 * i], buf[2 * i + 1] = at, at + sizes[i]
+            buf[at : at + sizes[i]] = self.blocks[name]
+            at += sizes[i]
+        return buf
+
+
+def block(buf: FloatArray, i: int) -> FloatArray:
+    """Block ``i`` of a navigation buffer (a view)."""
+    return buf[int(buf[2 * i]) : int(buf[2 * i + 1])]
+
+
+@kernel(inline="always")
+def offsets(buf: NDArray[np.float64]) -> tuple[int, ...]:
+    """The start of every block (``B_*`` order), from the buffer's header.
+
+    Stages get the shared buffer and their block's offset, never a view: a view (which shares the
+    buffer's reference count) used on only some paths keeps numba from pruning the reference
+    counting of every array in the loop, two atomic operations per array per sample.
+    """
+    return (
+        int(buf[0]),
+        int(buf[2]),
+        int(buf[4]),
+        int(buf[6]),
+        int(buf[8]),
+        int(buf[10]),
+        int(buf[12]),
+        int(buf[14]),
+        int(buf[16]),
+        int(buf[18]),
+        int(buf[20]),
+        int(buf[22]),
+        int(buf[24]),
+        int(buf[26]),
+    )
