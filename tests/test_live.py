@@ -90,7 +90,8 @@ def test_short_stream_equals_run_causal(tmp_path: Path) -> None:
     th, result = _live_in_thread(port, tmp_path, duration_s=6.5)
     send(port, packets, 200.0, tmp_path / "sent.tlog")
     th.join(120)  # (a cold numba cache compiles the navigator's kernels first)
-    assert not th.is_alive() and result, "the live run did not end"
+    assert not th.is_alive(), "the live run did not end"
+    assert result, "the live run returned nothing"
     stats = result[0]
     assert (stats.imu_samples, stats.lost, stats.bad, stats.message) == (1000, 0, 0, "HIGHRES_IMU")
     # the same numbers as the causal batch run: the streaming kernel is the batch kernel (~1e-12)
@@ -119,7 +120,8 @@ def test_lost_bad_and_repeated_packets_are_counted(tmp_path: Path) -> None:
     th, result = _live_in_thread(port, tmp_path, duration_s=3.0)
     send(port, stream, 2000.0)
     th.join(120)
-    assert not th.is_alive() and result, "the live run did not end"
+    assert not th.is_alive(), "the live run did not end"
+    assert result, "the live run returned nothing"
     stats = result[0]
     assert (stats.lost, stats.bad, stats.out_of_order) == (len(dropped), 2, 1)
     assert stats.imu_samples == 600 - len(dropped) - 2

@@ -39,7 +39,7 @@ def warm_up() -> float:
         write_euroc_imu(log, path)
         read(write_ros2_bag(log.slice(0, 50), Path(tmp) / "bag"))  # the sqlite3 bag kernels
         log = read(path)
-    _say("the navigation pipeline, offline and causal (the longest step, ~30 s on 2 cores)")
+    _say("the navigation pipeline, every method offline and causal (the longest step, 1-3 min)")
     for name in METHODS:
         navigate(log, name)
         navigate(log, name, causal=True)
