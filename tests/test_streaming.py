@@ -42,8 +42,9 @@ def test_chunks_equal_batch_causal(jitter: float, method: str) -> None:
     assert ref.calibration is not None
     assert nav.calibration.stop_s == ref.calibration.stop_s
     for f in FIELDS:
-        np.testing.assert_allclose(getattr(out, f)[n_uncal:], getattr(ref, f)[n_uncal:], rtol=0, atol=1e-12)
-        np.testing.assert_allclose(getattr(back, f), getattr(ref, f)[:n_uncal], rtol=0, atol=1e-12)
+        # the same kernel on the same buffer: bit for bit
+        np.testing.assert_array_equal(getattr(out, f)[n_uncal:], getattr(ref, f)[n_uncal:])
+        np.testing.assert_array_equal(getattr(back, f), getattr(ref, f)[:n_uncal])
     assert out.pos_w_m[-1].any()
 
 
@@ -63,8 +64,8 @@ def test_per_sample_updates_equal_batch_causal() -> None:
     assert back.t_s.size == n_uncal
     for f in ("pos_w_m", "vel_w_mps", "euler_rad"):
         got = np.array([getattr(s, f) for s in states[n_uncal:]])
-        np.testing.assert_allclose(got, getattr(ref, f)[n_uncal:], rtol=0, atol=1e-12)
-        np.testing.assert_allclose(getattr(back, f), getattr(ref, f)[:n_uncal], rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(got, getattr(ref, f)[n_uncal:])
+        np.testing.assert_array_equal(getattr(back, f), getattr(ref, f)[:n_uncal])
     np.testing.assert_array_equal([s.stationary for s in states[n_uncal:]], ref.stationary[n_uncal:])
     assert states[-1].t_s == log.t_s[-1]
     assert states[-1].pos_w_m.shape == (3,)
