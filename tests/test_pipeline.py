@@ -29,8 +29,10 @@ def test_clean_single_axis_rotation_gives_the_exact_angle(method: str) -> None:
     log, roll = roll_log(np.radians(46.0))
     traj = navigate(log, method)
     # exact averaged rates integrate exactly (kf: Euler kinematics, raw: rotation increments);
-    # the low-pass delays the rate but the angle settles during the 3 s rest (0.1 deg bound)
-    tol = np.radians(0.1) if method == "lpf" else 1e-9
+    # the low-pass delays the rate but the angle settles during the 3 s rest (0.1 deg bound);
+    # eskf estimates the accelerometer bias with the attitude (prior 0.05 m/s^2, i.e. up to
+    # 0.05 / 9.81 rad = 0.29 deg of tilt it cannot tell from bias in one pose): 0.1 deg bound
+    tol = np.radians(0.1) if method in ("lpf", "eskf") else 1e-9
     assert traj.euler_rad[-1, 0] == pytest.approx(roll[-1], abs=tol)
     np.testing.assert_allclose(traj.euler_rad[-1, 1:], 0.0, atol=tol)
 
