@@ -17,8 +17,11 @@ from numpy.typing import NDArray
 
 from imunav._numba import kernel
 from imunav._types import FloatArray
+from imunav.kalman.kernels import ACCEL_PARAMS_SIZE, ACCEL_STATE_SIZE, GYRO_PARAMS_SIZE, GYRO_STATE_SIZE
 from imunav.methods import Method
 from imunav.settings import NavSettings
+from imunav.stationary import DETECTOR_PARAMS_SIZE
+from imunav.strapdown import STRAPDOWN_STATE_SIZE
 
 # ---- the composer's own block: switches, constants, per-run state -------------------------------
 N_LITERAL_ACCEL, N_DB_TH, N_GRAV, N_MU0, N_CALHI, N_MINLEN = 3, 7, 8, 9, 12, 13
@@ -48,16 +51,19 @@ def switches(token: NDArray[np.float64]) -> tuple[bool, bool, bool, bool]:
     return (code & S_KALMAN) != 0, (code & S_LOWPASS) != 0, (code & S_LITERAL) != 0, (code & S_ZVC) != 0
 
 
-#: The blocks of the navigation buffer, in order (``B_*`` index this tuple).
+#: The blocks of the navigation buffer, in order (``B_*`` index this tuple). The fixed-size
+#: blocks come first, at offsets known when the kernels compile (``O_*``): stores into one block
+#: then provably miss the others, so the loop keeps the parameters in registers. The detector's
+#: ring (its size depends on the window) and the optional stages follow.
 BLOCK_NAMES = (
     "nav",
     "detector_p",
-    "detector_s",
     "gyro_p",
     "gyro_s",
     "accel_p",
     "accel_s",
     "strapdown",
+    "detector_s",
     "lowpass_p",
     "lowpass_s",
     "alg2_rate_p",
@@ -65,8 +71,25 @@ BLOCK_NAMES = (
     "alg2_accel_p",
     "alg2_accel_s",
 )
-B_NAV, B_DP, B_DS, B_GP, B_GS, B_AP, B_AS, B_SD, B_LP, B_LS, B_ZGP, B_ZGS, B_ZAP, B_ZAS = range(14)
+B_NAV, B_DP, B_GP, B_GS, B_AP, B_AS, B_SD, B_DS, B_LP, B_LS, B_ZGP, B_ZGS, B_ZAP, B_ZAS = range(14)
 HEADER = 2 * len(BLOCK_NAMES)
+FIXED_SIZES = {
+    "nav": NAV_SIZE,
+    "detector_p": DETECTOR_PARAMS_SIZE,
+    "gyro_p": GYRO_PARAMS_SIZE,
+    "gyro_s": GYRO_STATE_SIZE,
+    "accel_p": ACCEL_PARAMS_SIZE,
+    "accel_s": ACCEL_STATE_SIZE,
+    "strapdown": STRAPDOWN_STATE_SIZE,
+}
+O_NAV = HEADER
+O_DP = O_NAV + NAV_SIZE
+O_GP = O_DP + DETECTOR_PARAMS_SIZE
+O_GS = O_GP + GYRO_PARAMS_SIZE
+O_AP = O_GS + GYRO_STATE_SIZE
+O_AS = O_AP + ACCEL_PARAMS_SIZE
+O_SD = O_AS + ACCEL_STATE_SIZE
+O_DS = O_SD + STRAPDOWN_STATE_SIZE
 
 
 class Blocks:
@@ -77,6 +100,9 @@ class Blocks:
         if unknown:
             raise KeyError(f"unknown blocks {sorted(unknown)}")
         self.blocks = {name: blocks.get(name, np.zeros(0)) for name in BLOCK_NAMES}
+        for name, size in FIXED_SIZES.items():
+            if self.blocks[name].size != size:
+                raise ValueError(f"block {name} must hold {size} values, got {self.blocks[name].size}")
 
     def pack(self) -> FloatArray:
         """One float64 buffer: (start, stop) of every block, then the blocks."""
@@ -97,25 +123,25 @@ def block(buf: FloatArray, i: int) -> FloatArray:
 
 @kernel(inline="always")
 def offsets(buf: NDArray[np.float64]) -> tuple[int, ...]:
-    """The start of every block (``B_*`` order), from the buffer's header.
+    """The start of every block (``B_*`` order): constants for the fixed blocks, the header's for the rest.
 
     Stages get the shared buffer and their block's offset, never a view: a view (which shares the
     buffer's reference count) used on only some paths keeps numba from pruning the reference
     counting of every array in the loop, two atomic operations per array per sample.
     """
     return (
-        int(buf[0]),
-        int(buf[2]),
-        int(buf[4]),
-        int(buf[6]),
-        int(buf[8]),
-        int(buf[10]),
-        int(buf[12]),
-        int(buf[14]),
-        int(buf[16]),
-        int(buf[18]),
-        int(buf[20]),
-        int(buf[22]),
-        int(buf[24]),
-        int(buf[26]),
+        O_NAV,
+        O_DP,
+        O_GP,
+        O_GS,
+        O_AP,
+        O_AS,
+        O_SD,
+        O_DS,
+        int(buf[2 * B_LP]),
+        int(buf[2 * B_LS]),
+        int(buf[2 * B_ZGP]),
+        int(buf[2 * B_ZGS]),
+        int(buf[2 * B_ZAP]),
+        int(buf[2 * B_ZAS]),
     )

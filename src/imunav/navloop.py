@@ -33,6 +33,20 @@ from imunav.kalman.kernels import (
     gyro_step,
 )
 from imunav.navbuffer import (
+    B_AP,
+    B_AS,
+    B_DP,
+    B_DS,
+    B_GP,
+    B_GS,
+    B_LP,
+    B_LS,
+    B_NAV,
+    B_SD,
+    B_ZAP,
+    B_ZAS,
+    B_ZGP,
+    B_ZGS,
     N_CALHI,
     N_DB_TH,
     N_DBP,
@@ -92,7 +106,8 @@ def _sample(
     on some paths (``still and buf[on + ...]``) keeps numba from pruning the reference counting of
     every array inlined here, which costs two atomic operations per array per sample.
     """
-    on, _odp, _ods, ogp, ogs, oap, oas, osd, olp, ols, ozgp, ozgs, ozap, ozas = o
+    on, ogp, ogs, oap, oas, osd = o[B_NAV], o[B_GP], o[B_GS], o[B_AP], o[B_AS], o[B_SD]
+    olp, ols, ozgp, ozgs, ozap, ozas = o[B_LP], o[B_LS], o[B_ZGP], o[B_ZGS], o[B_ZAP], o[B_ZAS]
     kalman, lowpass, literal, zvc = switches(token)
     deadband_on = literal
     zero_vel = zvc and not literal
@@ -206,7 +221,7 @@ def _causal_sample(
     f2: float,
 ) -> tuple[bool, tuple[float, ...]]:
     """Detector step, onset rule, tilt of the run so far, then :func:`_sample`: (still, its outputs)."""
-    on, odp, ods, ogp = o[0], o[1], o[2], o[3]
+    on, odp, ods, ogp = o[B_NAV], o[B_DP], o[B_DS], o[B_GP]
     in_static = buf[ods + DS_K] < buf[on + N_CALHI]
     tilt_on = switches(token)[3] & (buf[ogp + GP_TILT] > 0.0)
     min_len = buf[on + N_MINLEN]
@@ -310,7 +325,7 @@ def offline_kernel(
     stationary run (``run_tilt`` per run, runs ending at ``run_stop``).
     """
     o = offsets(buf)
-    on, ogs, oas = o[0], o[4], o[6]
+    on, ogs, oas = o[B_NAV], o[B_GS], o[B_AS]
     m = knot_t.shape[0]
     j = 0  # knot interval
     r = 0  # stationary run
@@ -364,7 +379,7 @@ def causal_kernel(
 ) -> None:
     """The causal pipeline over a chunk of samples; ``buf`` carries everything to the next chunk."""
     o = offsets(buf)
-    on, ogs, oas = o[0], o[4], o[6]
+    on, ogs, oas = o[B_NAV], o[B_GS], o[B_AS]
     for k in range(t_s.shape[0]):
         res = _causal_sample(
             token,
@@ -416,7 +431,7 @@ def causal_one(
     if bad:
         return -1
     o = offsets(buf)
-    on = o[0]
+    on = o[B_NAV]
     res = _causal_sample(
         token,
         buf,
