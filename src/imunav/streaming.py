@@ -55,14 +55,16 @@ def _scalar_time(t_s: object) -> float:
         raise RecordError(f"expected t_s as a number of seconds, got {t_s!r}") from None
 
 
+_FLOAT64 = np.dtype(np.float64)
+
+
 def _vector3(name: str, value: ArrayLike) -> FloatArray:
-    """``value`` as a contiguous float64 (3,) array, or RecordError naming what was received."""
-    if (
-        type(value) is np.ndarray
-        and value.dtype == np.float64
-        and value.shape == (3,)
-        and value.flags.c_contiguous
-    ):
+    """``value`` as a float64 (3,) array, or RecordError naming what was received.
+
+    The fast path (a float64 ndarray of shape (3,), any stride: the kernel reads its three
+    elements through the strides) costs two attribute reads; anything else is converted.
+    """
+    if type(value) is np.ndarray and value.dtype is _FLOAT64 and value.shape == (3,):
         return value
     try:
         arr = np.ascontiguousarray(value, dtype=np.float64)
@@ -197,11 +199,13 @@ class Navigator:
         t = _scalar_time(t_s)
         gyro = _vector3("gyro_b_radps", gyro_b_radps)
         accel = _vector3("accel_b_mps2", accel_b_mps2)
+        if not math.isfinite(t):
+            raise RecordError(f"non-finite time t_s={t}")
         if not t > self._t_last:
             raise RecordError(f"t_s must be strictly increasing: got t={t} after t={self._t_last}")
-        if not (math.isfinite(t) and np.all(np.isfinite(gyro)) and np.all(np.isfinite(accel))):
-            raise RecordError(f"non-finite sample at t={t}: gyro {gyro.tolist()}, accel {accel.tolist()}")
         if self._state is None:
+            if not (np.all(np.isfinite(gyro)) and np.all(np.isfinite(accel))):
+                raise RecordError(f"non-finite sample at t={t}: gyro {gyro.tolist()}, accel {accel.tolist()}")
             self._t_last = t
             chunk = self._calibrating(np.array([t]), gyro.reshape(1, 3), accel.reshape(1, 3), False)
             return NavState(
@@ -213,8 +217,8 @@ class Navigator:
                 bool(chunk.calibrated[0]),
             )
         code = navloop.causal_one(self._token, self._state, t, gyro, accel)
-        if code < 0:  # (checked above; the kernel checks again and leaves its state untouched)
-            raise RecordError(f"non-finite sample at t={t}")
+        if code < 0:  # the kernel checks finiteness first and leaves its state untouched
+            raise RecordError(f"non-finite sample at t={t}: gyro {gyro.tolist()}, accel {accel.tolist()}")
         self._t_last = t
         o = self._out.copy()
         return NavState(t, o[0:3], o[3:6], o[6:9], code == 1, True)
