@@ -140,13 +140,8 @@ def _offline(
     """Passes A (detector), B (per sample) and C (detrending) over the whole log."""
     t, gyro, accel = log.t_s, log.gyro_b_radps, log.accel_b_mps2
     n = t.size
-    w = window_samples(t, s.stationary.window_s)
-    min_len = min_run_samples(t, s.stationary)
-    raw = np.empty(n, dtype=np.bool_)
-    detect_kernel(gyro, accel, detector_params(calib, s.stationary, w), detector_state(w), raw)  # pass A
-    still = np.empty(n, dtype=np.bool_)
-    centre_mask_kernel(raw, w, min_len, cal_hi, still)
-    del raw
+    w, min_len = detector_windows(t, s, cal_hi, causal=False)
+    still = rest_candidates(log, calib, s, cal_hi, causal=False)  # pass A
     offline_zvc = m.zvc and m.detrend and s.zvc.detrend
     knot_t, knot_b = np.empty(0), np.empty((0, 3))
     extra: dict[str, object] = {}
@@ -224,8 +219,7 @@ def causal_buffer(
     token = method_token(method, settings)
     s = settings
     dt = float(np.median(np.diff(log.t_s[: max(cal_hi, 2)])))
-    w = max(2, round(s.stationary.window_s / dt))
-    min_len = max(1, round(s.stationary.min_stationary_s / dt))
+    w, min_len = detector_windows(log.t_s, s, cal_hi, causal=True)
     zvc_window = max(2, round(s.zvc.window_s / dt))
 
     def buffer(mu0_w: FloatArray | None) -> FloatArray:
@@ -304,21 +298,23 @@ def _trajectory(
     )
 
 
-def rest_candidates(log: ImuLog, calib: Calibration, s: NavSettings, cal_hi: int, causal: bool) -> BoolArray:
-    """The detector's rest mask (paper Alg. 1): centred offline, trailing with the onset rule causally."""
-    t = log.t_s
+def detector_windows(t_s: FloatArray, s: NavSettings, cal_hi: int, causal: bool) -> tuple[int, int]:
+    """Detector window and shortest rest run, samples: from the log's median step (offline) or the
+    static period's (causal: known when calibration ends, as in the Navigator)."""
     if causal:
-        dt = float(np.median(np.diff(t[: max(cal_hi, 2)])))
-        w = max(2, round(s.stationary.window_s / dt))
-        min_len = max(1, round(s.stationary.min_stationary_s / dt))
-    else:
-        w = window_samples(t, s.stationary.window_s)
-        min_len = min_run_samples(t, s.stationary)
-    raw = np.empty(t.size, dtype=np.bool_)
+        dt = float(np.median(np.diff(t_s[: max(cal_hi, 2)])))
+        return max(2, round(s.stationary.window_s / dt)), max(1, round(s.stationary.min_stationary_s / dt))
+    return window_samples(t_s, s.stationary.window_s), min_run_samples(t_s, s.stationary)
+
+
+def rest_candidates(log: ImuLog, calib: Calibration, s: NavSettings, cal_hi: int, causal: bool) -> BoolArray:
+    """Pass A, the detector's rest mask (paper Alg. 1): centred offline, trailing + onset rule causally."""
+    w, min_len = detector_windows(log.t_s, s, cal_hi, causal)
+    raw = np.empty(log.t_s.size, dtype=np.bool_)
     detect_kernel(
         log.gyro_b_radps, log.accel_b_mps2, detector_params(calib, s.stationary, w), detector_state(w), raw
     )
-    out = np.empty(t.size, dtype=np.bool_)
+    out = np.empty(log.t_s.size, dtype=np.bool_)
     if causal:
         onset_mask_kernel(raw, min_len, cal_hi, out)
     else:
