@@ -70,7 +70,11 @@ def test_run_writes_trajectory_summary_and_figures(tmp_path: Path) -> None:
     csv = run("run", SAMPLE, "-o", tmp_path / "t.csv", "--method", "raw")
     assert csv.returncode == 0
     head = (tmp_path / "t.csv").read_text().splitlines()[0]
-    assert head == "t_s,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,roll_rad,pitch_rad,yaw_rad,stationary"
+    assert head == (
+        "t_s,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,roll_rad,pitch_rad,yaw_rad,stationary,unaided_s,pos_std_m,valid"
+    )
+    assert "aiding     none" in csv.stdout  # raw: nothing bounds the drift, and the summary says so
+    assert "validity   valid" in csv.stdout
 
 
 def test_simulate_then_evaluate_against_its_truth(tmp_path: Path) -> None:

@@ -49,6 +49,7 @@ LAYERS: tuple[tuple[str, frozenset[str]], ...] = (
                 "gaps",
                 "quality",
                 "noise",
+                "validity",
             }
         ),
     ),

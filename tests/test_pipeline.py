@@ -69,7 +69,7 @@ def test_irregular_and_missing_samples_do_not_break_the_filters() -> None:
     keep[400:420] = False  # a 0.2 s gap at 100 Hz (0.1 s at 200 Hz)
     thin = ImuLog(log.t_s[keep], log.gyro_b_radps[keep], log.accel_b_mps2[keep])
     full = navigate(log)
-    traj = navigate(thin)
+    traj = navigate(thin, settings=NavSettings(max_gap_periods=25.0))  # (by default: ends at the gap)
     # every sample uses its own dt: dropping 10 % of them (and a gap) moves the end point by
     # well under the 3 % target on a 1-4 m path
     path = float(np.sum(np.linalg.norm(np.diff(truth.pos_w_m, axis=0), axis=1)))

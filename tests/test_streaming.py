@@ -10,7 +10,7 @@ from imunav.errors import CalibrationError, RecordError, SettingsError
 from imunav.pipeline import navigate
 from imunav.streaming import NavChunk, Navigator
 
-FIELDS = ("pos_w_m", "vel_w_mps", "euler_rad", "stationary")
+FIELDS = ("pos_w_m", "vel_w_mps", "euler_rad", "stationary", "unaided_s", "pos_std_m", "valid")
 
 
 def _concat(chunks: list[NavChunk]) -> NavChunk:
@@ -62,7 +62,7 @@ def test_per_sample_updates_equal_batch_causal() -> None:
     back = nav.backfill()
     assert back is not None
     assert back.t_s.size == n_uncal
-    for f in ("pos_w_m", "vel_w_mps", "euler_rad"):
+    for f in ("pos_w_m", "vel_w_mps", "euler_rad", "unaided_s", "pos_std_m", "valid"):
         got = np.array([getattr(s, f) for s in states[n_uncal:]])
         np.testing.assert_array_equal(got, getattr(ref, f)[n_uncal:])
         np.testing.assert_array_equal(getattr(back, f), getattr(ref, f)[:n_uncal])
@@ -144,6 +144,37 @@ def test_update_checks_shapes_before_and_after_calibration(gyro: object) -> None
             nav.update(log.t_s[n], gyro, log.accel_b_mps2[n])  # type: ignore[arg-type]
         with pytest.raises(RecordError, match="accel_b_mps2"):
             nav.update(log.t_s[n], log.gyro_b_radps[n], gyro)  # type: ignore[arg-type]
+
+
+def test_update_takes_any_layout_of_three_numbers() -> None:
+    """Strided, read-only, big-endian, float32 and list inputs give the numbers of plain arrays."""
+    log = rest_motion_log(12_000, seed=8)
+    navs = [Navigator() for _ in range(6)]
+    for nav in navs:
+        nav.update_many(log.t_s[:11_000], log.gyro_b_radps[:11_000], log.accel_b_mps2[:11_000])
+    wide = np.zeros((log.t_s.size, 9))
+    wide[:, ::3] = log.gyro_b_radps  # every third column: a strided view
+    frozen = np.array(log.accel_b_mps2)
+    frozen.flags.writeable = False
+
+    def variants(k: int) -> list[tuple[object, object]]:
+        g, f = log.gyro_b_radps[k], log.accel_b_mps2[k]
+        return [
+            (np.array(g), np.array(f)),
+            (wide[k, ::3], frozen[k]),
+            (g.astype(">f8"), f.astype(">f8")),
+            (g.tolist(), tuple(f.tolist())),
+            (g.astype(np.float32), f.astype(np.float32)),
+            (np.asfortranarray(g), f.copy()),
+        ]
+
+    for k in range(11_000, 11_200):
+        states = [nav.update(log.t_s[k], g, f) for nav, (g, f) in zip(navs, variants(k), strict=True)]  # type: ignore[arg-type]
+        for st in states[1:4] + states[5:]:
+            np.testing.assert_array_equal(st.pos_w_m, states[0].pos_w_m)
+            np.testing.assert_array_equal(st.pos_std_m, states[0].pos_std_m)
+    # float32 inputs are rounded to float32 first: the same to float32 precision
+    np.testing.assert_allclose(states[4].euler_rad, states[0].euler_rad, atol=1e-6)
 
 
 def test_nan_while_calibrating_is_refused_at_once() -> None:

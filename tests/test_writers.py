@@ -57,6 +57,30 @@ def test_csv_trajectory(tmp_path: Path) -> None:
     assert {line.rsplit(",", 1)[1] for line in lines[1:]} == {"0", "1"}
 
 
+def test_csv_validity_columns(tmp_path: Path) -> None:
+    """Issue 11: per-sample unaided_s, pos_std_m (3-D) and valid in the trajectory csv."""
+    from fastlogs import rest_motion_log
+    from imunav.pipeline import navigate
+    from imunav.settings import NavSettings
+    from imunav.validity import ValiditySettings
+
+    settings = NavSettings(validity=ValiditySettings(max_unaided_s=2.0))  # the motion phases last 4 s
+    traj = navigate(rest_motion_log(20_000, seed=1), settings=settings)
+    assert traj.unaided_s is not None
+    assert traj.pos_std_m is not None
+    assert traj.valid is not None
+    path = write(traj, tmp_path / "traj.csv")
+    lines = path.read_text().splitlines()
+    assert lines[0] == CSV_HEADER + ",unaided_s,pos_std_m,valid"
+    table = np.loadtxt(path, delimiter=",", skiprows=1)
+    np.testing.assert_array_equal(table[:, 10], traj.stationary)
+    np.testing.assert_array_equal(table[:, 11], traj.unaided_s)
+    np.testing.assert_allclose(table[:, 12], np.linalg.norm(traj.pos_std_m, axis=1), rtol=1e-15)
+    np.testing.assert_array_equal(table[:, 13], traj.valid)
+    assert {line.rsplit(",", 1)[1] for line in lines[1:]} == {"0", "1"}
+    assert read_truth(path).pos_w_m.shape == traj.pos_w_m.shape  # still reads as a trajectory
+
+
 def test_unknown_suffix(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match=r"use a \.tum, \.txt \(TUM\) or \.csv suffix, got '\.json'"):
         write(_traj(), tmp_path / "traj.json")
@@ -144,9 +168,9 @@ from imunav._floattext import format_rows  # noqa: E402
 
 
 def _text(
-    table: np.ndarray, sep: str = " ", flags: np.ndarray | None = None, chunk_rows: int = 1 << 16
+    table: np.ndarray, sep: str = " ", int_cols: tuple[int, ...] = (), chunk_rows: int = 1 << 16
 ) -> str:
-    return b"".join(format_rows(table, sep, flags, chunk_rows=chunk_rows)).decode()
+    return b"".join(format_rows(table, sep, int_cols, chunk_rows=chunk_rows)).decode()
 
 
 @settings(max_examples=300, deadline=None)
@@ -175,18 +199,20 @@ def test_formatter_as_short_as_repr_on_typical_values() -> None:
     assert ours <= 1.01 * python  # within 1 % of the shortest representation (0.0001 % measured)
 
 
-def test_formatter_chunks_and_flags() -> None:
+def test_formatter_chunks_and_integer_columns() -> None:
     rng = np.random.default_rng(5)
-    table = rng.normal(size=(1000, 3))
-    table[500, 1] = 1e300  # a value left to repr: the row is written by Python, the rest continues
-    flags = (rng.random(1000) < 0.5).astype(np.int64)
-    text = _text(table, ",", flags, chunk_rows=7)
+    table = rng.normal(size=(1000, 5))
+    table[:, 1] = rng.random(1000) < 0.5  # a flag column between float columns
+    table[:, 4] = rng.integers(0, 10**12, 1000)  # a count, last
+    table[500, 2] = 1e300  # a value left to repr: the row is written by Python, the rest continues
+    text = _text(table, ",", (1, 4), chunk_rows=7)
     lines = text.splitlines()
     assert len(lines) == 1000
-    assert lines[500].split(",")[1] == "1e+300"
-    back = np.array([[float(x) for x in line.split(",")] for line in lines])
-    np.testing.assert_array_equal(back[:, :3], table)
-    np.testing.assert_array_equal(back[:, 3], flags)
+    assert lines[500].split(",")[2] == "1e+300"
+    words = [line.split(",") for line in lines]
+    assert all(w[1] in ("0", "1") and "." not in w[4] for w in words)  # integers, no ".0"
+    back = np.array([[float(x) for x in w] for w in words])
+    np.testing.assert_array_equal(back, table)
 
 
 def test_closed_form_quaternion_matches_frames() -> None:

@@ -14,7 +14,7 @@ Tested value by value against ``float(text) == x`` in tests/test_writers.py.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -77,8 +77,8 @@ def _digits(x: float, pow10: NDArray[np.float64]) -> tuple[np.int64, int]:
         if rem >= 5:
             q += 1
             rem -= 10
-        r = (float(rem) + r) / 10.0  # x * 10**(k-1) - q
-        scale /= 10.0
+        r = (float(rem) + r) * 0.1  # x * 10**(k-1) - q (to ~1e-16 relative: the 1e-6 margin covers it)
+        scale *= 0.1
         if not abs(r) < scale * (1.0 - 1e-6):
             break
         d, k = q, k - 1
@@ -86,24 +86,60 @@ def _digits(x: float, pow10: NDArray[np.float64]) -> tuple[np.int64, int]:
     return best_d, best_k
 
 
+#: 10**i as int64 (i = 0..18) and the two-digit strings "00".."99", for the integer writers.
+_POW10_INT = np.array([10**i for i in range(19)], dtype=np.int64)
+_PAIRS = np.frombuffer("".join(f"{i:02d}" for i in range(100)).encode(), dtype=np.uint8).copy()
+
+
 @kernel(inline="always")
 def _ndigits(v: np.int64) -> int:
-    """Number of decimal digits of ``v >= 0`` (1 for 0)."""
-    n = 1
-    t = np.int64(10)
-    while n < 19 and v >= t:
-        t *= 10
+    """Number of decimal digits of ``v >= 0`` (1 for 0); a few compares for the usual 15-17 digits."""
+    n = 15
+    while n > 1 and v < _POW10_INT[n - 1]:
+        n -= 1
+    while n < 19 and v >= _POW10_INT[n]:
         n += 1
     return n
+
+
+@kernel(inline="always")
+def _put_pairs(out: NDArray[np.uint8], stop: int, v: np.int64, count: int) -> np.int64:
+    """The last ``count`` decimal digits of ``v >= 0`` into ``out[stop - count:stop]``; returns the rest.
+
+    Two digits per division by a constant (compiled to a multiplication), from a table of pairs.
+    """
+    i = stop
+    while count >= 2:
+        q = v // 100
+        r = v - 100 * q
+        out[i - 1] = _PAIRS[2 * r + 1]
+        out[i - 2] = _PAIRS[2 * r]
+        v = q
+        i -= 2
+        count -= 2
+    if count == 1:
+        q = v // 10
+        out[i - 1] = 48 + (v - 10 * q)
+        v = q
+    return v
+
+
+@kernel(inline="always")
+def _put_digits(out: NDArray[np.uint8], stop: int, v: np.int64, count: int) -> np.int64:
+    """As :func:`_put_pairs`; more than 8 digits are split in two independent halves first (the
+    CPU overlaps their chains of dependent divisions)."""
+    if count <= 8:
+        return _put_pairs(out, stop, v, count)
+    hi = v // 100_000_000
+    _put_pairs(out, stop, v - 100_000_000 * hi, 8)
+    return _put_pairs(out, stop - 8, hi, count - 8)
 
 
 @kernel(inline="always")
 def _put_int(out: NDArray[np.uint8], pos: int, v: np.int64) -> int:
     """Decimal digits of ``v >= 0`` at ``out[pos]``; returns the next position."""
     n = _ndigits(v)
-    for i in range(n - 1, -1, -1):
-        out[pos + i] = 48 + v % 10
-        v //= 10
+    _put_digits(out, pos + n, v, n)
     return pos + n
 
 
@@ -164,13 +200,9 @@ def _put_float(out: NDArray[np.uint8], pos: int, x: float, pow10: NDArray[np.flo
     if n > k:  # iii.fff: the n digits from the right, the point k digits from the end
         end = pos + n  # index of the last digit once the point is in
         point = end - k
-        for i in range(end, point, -1):
-            out[i] = 48 + d % 10
-            d //= 10
+        d = _put_digits(out, end + 1, d, k)
         out[point] = 46
-        for i in range(point - 1, pos - 1, -1):
-            out[i] = 48 + d % 10
-            d //= 10
+        _put_digits(out, point, d, n - k)
         return end + 1
     out[pos] = 48  # 0.000ddd
     out[pos + 1] = 46
@@ -184,21 +216,20 @@ def _put_float(out: NDArray[np.uint8], pos: int, x: float, pow10: NDArray[np.flo
 @kernel
 def _format_rows(
     table: NDArray[np.float64],
-    flags: NDArray[np.int64],
-    with_flag: bool,
+    is_int: NDArray[np.bool_],
     sep: int,
     start: int,
     out: NDArray[np.uint8],
     pow10: NDArray[np.float64],
 ) -> tuple[int, int]:
-    """Rows ``start..`` of ``table`` (+ an int flag column) as text lines into ``out``.
+    """Rows ``start..`` of ``table`` as text lines into ``out``; columns with ``is_int`` as integers.
 
     Returns ``(next_row, bytes_written)``; stops before a row with a value it cannot place, or
-    when ``out`` may not hold another row (``32 * (cols + 1)`` bytes are kept free).
+    when ``out`` may not hold another row (``32 * cols`` bytes are kept free).
     """
     n, m = table.shape
     pos = 0
-    need = 32 * (m + 1)
+    need = 32 * m
     row = start
     while row < n and pos + need <= out.size:
         p = pos
@@ -206,12 +237,13 @@ def _format_rows(
             if c:
                 out[p] = sep
                 p += 1
-            p = _put_float(out, p, table[row, c], pow10)
+            x = table[row, c]
+            if is_int[c] and 0.0 <= x < 1e18 and x == math.floor(x):
+                p = _put_int(out, p, np.int64(x))
+            else:
+                p = _put_float(out, p, x, pow10)
             if p < 0:
                 return row, pos
-        if with_flag:
-            out[p] = sep
-            p = _put_int(out, p + 1, flags[row])
         out[p] = 10
         pos = p + 1
         row += 1
@@ -219,24 +251,27 @@ def _format_rows(
 
 
 def format_rows(
-    table: NDArray[np.float64], sep: str, flags: NDArray[np.int64] | None = None, *, chunk_rows: int = 1 << 16
+    table: NDArray[np.float64], sep: str, int_cols: Sequence[int] = (), *, chunk_rows: int = 1 << 16
 ) -> Iterator[bytes]:
-    """Yield the text of ``table`` (one line per row, ``sep`` between values, optional int flag last).
+    """Yield the text of ``table``: one line per row, ``sep`` between values.
 
-    Bytes chunks of at most ``chunk_rows`` rows: memory stays bounded whatever the table's length.
+    Columns ``int_cols`` hold whole numbers >= 0 (flags, counts) and are written without a
+    decimal point. Bytes chunks of at most ``chunk_rows`` rows: memory stays bounded whatever the
+    table's length.
     """
     table = np.ascontiguousarray(table, dtype=np.float64)
-    with_flag = flags is not None
-    fl = np.ascontiguousarray(flags if flags is not None else np.zeros(1), dtype=np.int64)
     n, m = table.shape
-    buf = np.empty(min(max(n, 1), chunk_rows) * 32 * (m + 1) + 64, dtype=np.uint8)
+    is_int = np.zeros(m, dtype=np.bool_)
+    is_int[list(int_cols)] = True
+    buf = np.empty(min(max(n, 1), chunk_rows) * 32 * m + 64, dtype=np.uint8)
     row = 0
     while row < n:
-        nxt, size = _format_rows(table, fl, with_flag, ord(sep), row, buf, _POW10)
+        nxt, size = _format_rows(table, is_int, ord(sep), row, buf, _POW10)
         if size:
             yield buf[:size].tobytes()
         if nxt == row:  # a value only Python can write: this one row the slow way
-            vals = sep.join(map(repr, table[row].tolist()))
-            yield (vals + (f"{sep}{int(fl[row])}" if with_flag else "") + "\n").encode()
+            values = table[row].tolist()
+            words = [str(int(v)) if is_int[c] and v.is_integer() else repr(v) for c, v in enumerate(values)]
+            yield (sep.join(words) + "\n").encode()
             nxt = row + 1
         row = nxt

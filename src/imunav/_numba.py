@@ -70,6 +70,20 @@ def kernel(func: F | None = None, /, *, inline: str = "never") -> F | Callable[[
     return lambda f: _compile(f, options)
 
 
+def entry_point(dispatcher: Callable[..., Any], *example_args: Any) -> Callable[..., Any]:
+    """The compiled version of ``dispatcher`` for the types of ``example_args``, called directly.
+
+    Skips numba's per-call type dispatch (~0.35 us of a ~1 us call with nine arguments), for a
+    per-sample call from Python. The caller must then pass exactly these types: arrays are not
+    checked by the compiled entry point (floats are converted as ``float()`` would).
+    """
+    disp: Any = dispatcher
+    typeof: Any = numba.typeof
+    sig = tuple(typeof(a) for a in example_args)
+    disp.compile(sig)  # loads it from the on-disk cache when it is there
+    return cast(Callable[..., Any], disp.overloads[sig].entry_point)
+
+
 @kernel(inline="always")
 def fdiv(a: float, b: float) -> float:
     """``a / b`` (IEEE, the same bits) without Python's ZeroDivisionError check.

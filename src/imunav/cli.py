@@ -6,6 +6,7 @@ import argparse
 import sys
 import warnings
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -83,8 +84,10 @@ def _read(args: argparse.Namespace, path: str | Path | None = None) -> Any:
 def _navigate(args: argparse.Namespace, log: Any, method: str, **kw: Any) -> tuple[Any, Any, list[Any]]:
     """Navigate ``log`` without integrating across a gap: (trajectory, the log navigated, segments)."""
     from imunav.pipeline import navigate
+    from imunav.settings import NavSettings
 
     static = _static_s(args.static, log)
+    kw["settings"] = replace(kw.get("settings") or NavSettings(), max_gap_periods=args.max_gap)
     return navigate_across_gaps(
         log,
         lambda part: navigate(part, method, static=static, **kw),

@@ -22,13 +22,16 @@ from imunav.methods import Method
 from imunav.settings import NavSettings
 from imunav.stationary import DETECTOR_PARAMS_SIZE
 from imunav.strapdown import STRAPDOWN_STATE_SIZE
+from imunav.validity import VALIDITY_PARAMS_SIZE, VALIDITY_STATE_SIZE
 
 # ---- the composer's own block: switches, constants, per-run state -------------------------------
 N_LITERAL_ACCEL, N_DB_TH, N_GRAV, N_MU0, N_CALHI, N_MINLEN = 3, 7, 8, 9, 12, 13
 # state: onset count, the stationary run's specific-force sum (3) and count, the last outputs
-# (pos, vel, euler), the dead-banded velocity (3), its position (3), time, started
-N_RUN, N_TS, N_TN, N_OUT, N_DBV, N_DBP, N_DBT, N_DBSTARTED = 14, 15, 18, 19, 28, 31, 34, 35
-NAV_SIZE = 36
+# (pos, vel, euler) and validity (unaided_s, pos_std_m (3)) of the streaming step, the
+# dead-banded velocity (3), its position (3), time, started
+N_RUN, N_TS, N_TN, N_OUT, N_VOUT = 14, 15, 18, 19, 28
+N_DBV, N_DBP, N_DBT, N_DBSTARTED = 32, 35, 38, 39
+NAV_SIZE = 40
 
 #: The method's stages, as bits of a code that the kernels see as the ndim - 1 of a zero-size
 #: ``token`` array (:func:`method_token`): numba compiles (and caches) one version of each kernel
@@ -63,6 +66,8 @@ BLOCK_NAMES = (
     "accel_p",
     "accel_s",
     "strapdown",
+    "validity_p",
+    "validity_s",
     "detector_s",
     "lowpass_p",
     "lowpass_s",
@@ -71,7 +76,8 @@ BLOCK_NAMES = (
     "alg2_accel_p",
     "alg2_accel_s",
 )
-B_NAV, B_DP, B_GP, B_GS, B_AP, B_AS, B_SD, B_DS, B_LP, B_LS, B_ZGP, B_ZGS, B_ZAP, B_ZAS = range(14)
+B_NAV, B_DP, B_GP, B_GS, B_AP, B_AS, B_SD, B_VP, B_VS, B_DS = range(10)
+B_LP, B_LS, B_ZGP, B_ZGS, B_ZAP, B_ZAS = range(10, 16)
 HEADER = 2 * len(BLOCK_NAMES)
 FIXED_SIZES = {
     "nav": NAV_SIZE,
@@ -81,6 +87,8 @@ FIXED_SIZES = {
     "accel_p": ACCEL_PARAMS_SIZE,
     "accel_s": ACCEL_STATE_SIZE,
     "strapdown": STRAPDOWN_STATE_SIZE,
+    "validity_p": VALIDITY_PARAMS_SIZE,
+    "validity_s": VALIDITY_STATE_SIZE,
 }
 O_NAV = HEADER
 O_DP = O_NAV + NAV_SIZE
@@ -89,7 +97,9 @@ O_GS = O_GP + GYRO_PARAMS_SIZE
 O_AP = O_GS + GYRO_STATE_SIZE
 O_AS = O_AP + ACCEL_PARAMS_SIZE
 O_SD = O_AS + ACCEL_STATE_SIZE
-O_DS = O_SD + STRAPDOWN_STATE_SIZE
+O_VP = O_SD + STRAPDOWN_STATE_SIZE
+O_VS = O_VP + VALIDITY_PARAMS_SIZE
+O_DS = O_VS + VALIDITY_STATE_SIZE
 
 
 class Blocks:
@@ -137,6 +147,8 @@ def offsets(buf: NDArray[np.float64]) -> tuple[int, ...]:
         O_AP,
         O_AS,
         O_SD,
+        O_VP,
+        O_VS,
         O_DS,
         int(buf[2 * B_LP]),
         int(buf[2 * B_LS]),

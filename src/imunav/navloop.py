@@ -43,6 +43,8 @@ from imunav.navbuffer import (
     B_LS,
     B_NAV,
     B_SD,
+    B_VP,
+    B_VS,
     B_ZAP,
     B_ZAS,
     B_ZGP,
@@ -61,6 +63,7 @@ from imunav.navbuffer import (
     N_RUN,
     N_TN,
     N_TS,
+    N_VOUT,
     offsets,
     switches,
 )
@@ -74,6 +77,7 @@ from imunav.strapdown import (
     strapdown_step,
     world_accel_euler,
 )
+from imunav.validity import validity_step
 from imunav.zvc import alg2_step, deadband
 
 # ---- the loop body ------------------------------------------------------------------------------
@@ -419,33 +423,26 @@ def causal_one(
     gyro_b: NDArray[np.float64],
     accel_b: NDArray[np.float64],
 ) -> int:
-    """One sample of :func:`causal_kernel` for per-sample streaming (one small call from Python).
+    """One sample of :func:`causal_kernel` (and of the validity step) for per-sample streaming.
 
-    ``gyro_b``, ``accel_b``: (3,) float64 (the caller checks shapes). Writes pos (3), vel (3),
-    euler (3) to the nav block at ``N_OUT`` and returns 1 when at rest, 0 when moving; a
-    non-finite input leaves ``buf`` untouched and returns -1.
+    ``gyro_b``, ``accel_b``: float64 1-d arrays (any stride). Writes pos (3), vel (3), euler (3)
+    to the nav block at ``N_OUT`` and unaided_s, pos_std_m (3) at ``N_VOUT``; returns 1 when at
+    rest, 0 when moving. A length other than 3 returns -2, a non-finite input -1, and either
+    leaves ``buf`` untouched.
     """
-    bad = not math.isfinite(t)
-    for i in range(3):
-        bad = bad or not (math.isfinite(gyro_b[i]) and math.isfinite(accel_b[i]))
-    if bad:
+    if gyro_b.shape[0] != 3 or accel_b.shape[0] != 3:
+        return -2
+    g0, g1, g2 = gyro_b[0], gyro_b[1], gyro_b[2]
+    f0, f1, f2 = accel_b[0], accel_b[1], accel_b[2]
+    finite = math.isfinite(t) and math.isfinite(g0) and math.isfinite(g1) and math.isfinite(g2)
+    if not (finite and math.isfinite(f0) and math.isfinite(f1) and math.isfinite(f2)):
         return -1
     o = offsets(buf)
     on = o[B_NAV]
-    res = _causal_sample(
-        token,
-        buf,
-        o,
-        t,
-        gyro_b[0],
-        gyro_b[1],
-        gyro_b[2],
-        accel_b[0],
-        accel_b[1],
-        accel_b[2],
-    )
-    out = res[1]
+    still, out = _causal_sample(token, buf, o, t, g0, g1, g2, f0, f1, f2)
+    tau, s0, s1, s2 = validity_step(buf, o[B_VP], buf, o[B_VS], t, still and switches(token)[3])
     buf[on + N_OUT], buf[on + N_OUT + 1], buf[on + N_OUT + 2] = out[0], out[1], out[2]
     buf[on + N_OUT + 3], buf[on + N_OUT + 4], buf[on + N_OUT + 5] = out[3], out[4], out[5]
     buf[on + N_OUT + 6], buf[on + N_OUT + 7], buf[on + N_OUT + 8] = out[6], out[7], out[8]
-    return 1 if res[0] else 0
+    buf[on + N_VOUT], buf[on + N_VOUT + 1], buf[on + N_VOUT + 2], buf[on + N_VOUT + 3] = tau, s0, s1, s2
+    return 1 if still else 0

@@ -27,11 +27,15 @@ stationary run so far; the gyro bias is mu_0; no detrending.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from imunav._types import BoolArray, FloatArray
 from imunav.bias import bias_knots, correct_accel_bias
 from imunav.calibrate import calibrate
+from imunav.errors import ImuNavWarning
+from imunav.gaps import find_gaps
 from imunav.kalman import accel_params, gyro_params, initial_accel_state, initial_gyro_state
 from imunav.methods import DEFAULT_METHOD, Method, get_method
 from imunav.navbuffer import (
@@ -42,6 +46,9 @@ from imunav.navbuffer import (
     N_MINLEN,
     N_MU0,
     NAV_SIZE,
+    O_VP,
+    O_VS,
+    S_ZVC,
     Blocks,
     method_token,
 )
@@ -61,6 +68,7 @@ from imunav.stationary import (
     window_samples,
 )
 from imunav.strapdown import lowpass_params, lowpass_state, strapdown_state
+from imunav.validity import validity_kernel, validity_params, validity_state
 from imunav.zvc import alg2_params, alg2_state, detrend_kernel
 
 __all__ = ["NavSettings", "causal_buffer", "navigate", "run_causal"]
@@ -98,6 +106,8 @@ def _buffer(
         "accel_p": accel_params(calib, s.accel_kf),
         "accel_s": initial_accel_state(calib, s.accel_kf),
         "strapdown": strapdown_state(calib.euler0_rad),
+        "validity_p": validity_params(calib, s.validity),
+        "validity_s": validity_state(),
     }
     if m.lowpass:
         lp = lowpass_params(rate_hz, s.lpf)
@@ -126,6 +136,8 @@ class _Outputs:
         self.inputs = np.empty((n if intermediates else 0, 12))
         self.kept = intermediates
         self.still = np.empty(n, dtype=np.bool_)
+        self.unaided = np.empty(n)
+        self.pos_std = np.empty((n, 3))
 
 
 def _literal_static_mean(run: object, cal_hi: int) -> FloatArray:
@@ -200,7 +212,8 @@ def _offline(
     if offline_zvc and s.zvc.mode == "zupt":
         detrend_kernel(t, still, o.vel, o.pos)  # pass C
     o.still = still
-    return _trajectory(log, calib, m, o, False, {**extra, "zvc_mode": s.zvc.mode})
+    o.unaided, o.pos_std = _unaided(t, still & m.zvc, calib, s)
+    return _trajectory(log, calib, m, s, o, False, {**extra, "zvc_mode": s.zvc.mode})
 
 
 def _rate(t_s: FloatArray) -> float:
@@ -272,11 +285,19 @@ def run_causal(
     causal_kernel(
         token, buf, t_s, gyro_b, accel_b, o.still, o.pos, o.vel, o.euler, o.gbias, o.abias, o.inputs
     )
+    rested = o.still & bool((token.ndim - 1) & S_ZVC)  # rest updates only with ZVC
+    validity_kernel(buf, O_VP, buf, O_VS, t_s, rested, o.unaided, o.pos_std)
     return o
 
 
 def _trajectory(
-    log: ImuLog, calib: Calibration, m: Method, o: _Outputs, causal: bool, extra: dict[str, object]
+    log: ImuLog,
+    calib: Calibration,
+    m: Method,
+    s: NavSettings,
+    o: _Outputs,
+    causal: bool,
+    extra: dict[str, object],
 ) -> Trajectory:
     rate = accel_w = None
     if o.kept:  # what the filters integrated, less their own bias states
@@ -293,9 +314,30 @@ def _trajectory(
         accel_bias_w_mps2=hand_over(o.abias) if m.kalman else None,
         compensated_rate_b_radps=rate,
         compensated_accel_w_mps2=accel_w,
+        pos_std_m=hand_over(o.pos_std),
+        unaided_s=hand_over(o.unaided),
+        valid=o.unaided <= s.validity.max_unaided_s,
         calibration=calib,
-        meta={**log.meta, **extra, "method": m.name, "causal": causal},
+        meta={**log.meta, **extra, "method": m.name, "causal": causal, "aiding": _aiding(m)},
     )
+
+
+def _aiding(m: Method) -> str:
+    """What bounds the method's drift, for the summary."""
+    if m.eskf:
+        return "error-state filter: gated rest updates (zero velocity and rate, gravity direction)"
+    if m.zvc:
+        return "rest updates: zero velocity and the tilt from gravity while stationary"
+    return "none: inertial integration unaided since the end of calibration (drift grows without bound)"
+
+
+def _unaided(
+    t_s: FloatArray, rested: BoolArray, calib: Calibration, s: NavSettings
+) -> tuple[FloatArray, FloatArray]:
+    """(unaided_s, pos_std_m of the error budget) for accepted rest updates ``rested``."""
+    unaided, pos_std = np.empty(t_s.size), np.empty((t_s.size, 3))
+    validity_kernel(validity_params(calib, s.validity), 0, validity_state(), 0, t_s, rested, unaided, pos_std)
+    return unaided, pos_std
 
 
 def detector_windows(t_s: FloatArray, s: NavSettings, cal_hi: int, causal: bool) -> tuple[int, int]:
@@ -341,6 +383,7 @@ def _eskf(
         "forced": int(np.count_nonzero(flags == REST_FORCED)),
         "rejected": int(np.count_nonzero(flags == REST_REJECTED)),
     }
+    unaided, _budget = _unaided(log.t_s, accepted, calib, s)
     return Trajectory(
         t_s=log.t_s,
         pos_w_m=res.pos_w_m,
@@ -350,14 +393,39 @@ def _eskf(
         method=m.name,
         gyro_bias_b_radps=res.gyro_bias_b_radps,
         pos_std_m=res.pos_std_m,
+        unaided_s=unaided,
+        valid=unaided <= s.validity.max_unaided_s,
         calibration=calib,
         meta={
             **log.meta,
             "method": m.name,
             "causal": causal,
+            "aiding": _aiding(m),
             "rest_samples": counts,
             "smoother": "filter only (causal)" if causal else "RTS smoother over the error-state filter",
         },
+    )
+
+
+def _end_at_gap(log: ImuLog, cal_hi: int, max_gap_periods: float) -> ImuLog:
+    """The log up to its first gap after the static period (:func:`imunav.gaps.find_gaps`), announced.
+
+    A gap inside the static period is harmless (the body was checked at rest on both sides of it);
+    after it, nothing is known of the motion across a gap, so the trajectory ends there.
+    """
+    gaps = [(k, dt) for k, dt in find_gaps(log.t_s, max_gap_periods) if k >= cal_hi]
+    if not gaps:
+        return log
+    k, dt = gaps[0]
+    t_gap = float(log.t_s[k - 1])
+    message = (
+        f"{log.meta.get('source', 'the log')}: gap of {dt:.4g} s after t={t_gap:.6f} s "
+        f"({len(gaps)} gap(s) longer than {max_gap_periods:g} sample periods): the trajectory ends there, "
+        "IMU-only navigation does not integrate across a gap (imunav.gaps.split_at_gaps gives the segments)"
+    )
+    warnings.warn(message, ImuNavWarning, stacklevel=3)
+    return log.slice(0, k).with_meta(
+        warnings=[*log.meta.get("warnings", []), message], ended_at_gap_s=t_gap, gaps_after=len(gaps)
     )
 
 
@@ -396,6 +464,10 @@ def navigate(
         detrending): exactly what the streaming :class:`~imunav.streaming.Navigator` computes.
     calibration : Calibration, optional
         A calibration made before (skips the static-period search).
+
+    A gap in the sample times (a step longer than ``settings.max_gap_periods`` median periods)
+    is never integrated across: the trajectory ends at the first one, with an
+    :class:`~imunav.errors.ImuNavWarning` (also in ``meta["warnings"]``).
     intermediates : bool
         Also return the body rate and world acceleration the filters integrated, less their
         bias states (``Trajectory.compensated_*``; the paper's Fig. 3-4).
@@ -404,10 +476,11 @@ def navigate(
     m = get_method(method)
     calib = calibration or calibrate(log, static, s.static)
     log, cal_hi = _trim_to_static(log, calib)
+    log = _end_at_gap(log, cal_hi, s.max_gap_periods)
     if m.eskf:
         return _eskf(log, calib, m, s, cal_hi, causal)
     if not causal:
         return _offline(log, calib, m, s, cal_hi, intermediates)
     token, buf = causal_buffer(log, calib, m, s, cal_hi)
     o = run_causal(token, buf, log.t_s, log.gyro_b_radps, log.accel_b_mps2, intermediates)
-    return _trajectory(log, calib, m, o, True, {"zvc_mode": s.zvc.mode})
+    return _trajectory(log, calib, m, s, o, True, {"zvc_mode": s.zvc.mode})

@@ -266,7 +266,13 @@ class Trajectory:
         gravity-free world acceleration, m/s^2, less the filters' own bias states
         (``navigate(..., intermediates=True)``; the paper's Fig. 3-4).
     pos_std_m : (n, 3), optional
-        Position standard deviation per world axis from the filter's covariance, m (``eskf``).
+        Position standard deviation per world axis, m: the error-state filter's covariance
+        (``eskf``), else the strapdown error budget since the last rest update
+        (:mod:`imunav.validity`).
+    unaided_s : (n,), optional
+        Time since the last accepted rest update (the static period counts as one), s.
+    valid : (n,) bool, optional
+        ``unaided_s`` within ``ValiditySettings.max_unaided_s``: where the solution can be trusted.
     calibration : Calibration, optional
     meta : mapping
     """
@@ -282,6 +288,8 @@ class Trajectory:
     compensated_rate_b_radps: FloatArray | None = None
     compensated_accel_w_mps2: FloatArray | None = None
     pos_std_m: FloatArray | None = None
+    unaided_s: FloatArray | None = None
+    valid: BoolArray | None = None
     calibration: Calibration | None = None
     meta: Mapping[str, Any] = field(default_factory=dict)
 
@@ -301,6 +309,13 @@ class Trajectory:
             if getattr(self, name) is not None:
                 object.__setattr__(self, name, as_vector_series(name, getattr(self, name), n))
         object.__setattr__(self, "stationary", as_mask("stationary", self.stationary, n))
+        if self.unaided_s is not None:
+            unaided = as_time_series("unaided_s", self.unaided_s, strictly_increasing=False)
+            if unaided.size != n:
+                raise RecordError(f"expected unaided_s of shape ({n},), got {unaided.shape}")
+            object.__setattr__(self, "unaided_s", unaided)
+        if self.valid is not None:
+            object.__setattr__(self, "valid", as_mask("valid", self.valid, n))
         object.__setattr__(self, "meta", _frozen_meta(self.meta))
 
     def __len__(self) -> int:

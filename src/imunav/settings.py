@@ -12,10 +12,13 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from imunav.calibrate import StaticSettings
+from imunav.errors import SettingsError
+from imunav.gaps import MAX_GAP_PERIODS
 from imunav.kalman.eskf import EskfSettings
 from imunav.kalman.models import AccelKfSettings, GyroKfSettings
 from imunav.stationary import StationarySettings
 from imunav.strapdown import LpfSettings
+from imunav.validity import ValiditySettings
 from imunav.zvc import ZvcSettings
 
 __all__ = [
@@ -26,6 +29,7 @@ __all__ = [
     "NavSettings",
     "StaticSettings",
     "StationarySettings",
+    "ValiditySettings",
     "ZvcSettings",
 ]
 
@@ -52,6 +56,12 @@ class NavSettings:
     eskf_noise : {"static", "given"}
         ``"static"``: the noise densities from the static period's variances; ``"given"``: as in
         ``eskf`` (e.g. from a Kalibr imu.yaml: :func:`imunav.kalman.eskf.settings_from_kalibr`).
+    max_gap_periods : float
+        A step longer than this many median sample periods is a gap, never integrated across
+        (:mod:`imunav.gaps`): ``navigate`` ends the trajectory there, the Navigator starts a new segment.
+    validity : ValiditySettings
+        How long a solution stays valid without a rest update, and the error budget of
+        ``Trajectory.pos_std_m`` (:mod:`imunav.validity`).
     """
 
     static: StaticSettings = field(default_factory=StaticSettings)
@@ -62,3 +72,11 @@ class NavSettings:
     lpf: LpfSettings = field(default_factory=LpfSettings)
     eskf: EskfSettings = field(default_factory=EskfSettings)
     eskf_noise: Literal["static", "given"] = "static"
+    max_gap_periods: float = MAX_GAP_PERIODS
+    validity: ValiditySettings = field(default_factory=ValiditySettings)
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.max_gap_periods, int | float) and self.max_gap_periods > 1.0):
+            raise SettingsError(
+                f"max_gap_periods must be a number > 1 (median periods), got {self.max_gap_periods!r}"
+            )

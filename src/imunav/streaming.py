@@ -22,6 +22,13 @@ After calibration
     stationary periods and the linear velocity detrending (§2.3), and the window sizes (from
     the static period's median step instead of the whole log's).
 
+Validity and gaps
+    Every output carries ``unaided_s``, ``pos_std_m`` and ``valid`` (:mod:`imunav.validity`, the
+    numbers of ``navigate(log, causal=True)``). A step longer than ``settings.max_gap_periods``
+    median sample periods (:mod:`imunav.gaps`) is never integrated across: the navigator records the gap
+    (:attr:`Navigator.gaps`), starts a new segment (``segment`` counts them from 0) and
+    calibrates again from the sample after the gap, as a new navigator would.
+
 For a log whose median step over the first ``max_duration_s`` differs from the whole log's
 median step enough to change a window's rounding, the static period found by the navigator can
 differ from the batch one (the batch rule sizes its window from the whole log).
@@ -30,13 +37,15 @@ differ from the batch one (the batch rule sizes its window from the whole log).
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from imunav import navbuffer, navloop, pipeline
-from imunav._types import BoolArray, FloatArray
+from imunav._numba import entry_point
+from imunav._types import BoolArray, FloatArray, IntArray
 from imunav.calibrate import StaticSettings, calibrate, find_static_period
 from imunav.errors import RecordError, SettingsError
 from imunav.methods import DEFAULT_METHOD, get_method
@@ -61,10 +70,10 @@ _FLOAT64 = np.dtype(np.float64)
 def _vector3(name: str, value: ArrayLike) -> FloatArray:
     """``value`` as a float64 (3,) array, or RecordError naming what was received.
 
-    The fast path (a float64 ndarray of shape (3,), any stride: the kernel reads its three
-    elements through the strides) costs two attribute reads; anything else is converted.
+    The fast path (a float64 1-d ndarray, any stride: the kernel checks the length and reads the
+    elements through the strides) costs three attribute reads; anything else is converted.
     """
-    if type(value) is np.ndarray and value.dtype is _FLOAT64 and value.shape == (3,):
+    if type(value) is np.ndarray and value.dtype is _FLOAT64 and value.ndim == 1:
         return value
     try:
         arr = np.ascontiguousarray(value, dtype=np.float64)
@@ -75,7 +84,16 @@ def _vector3(name: str, value: ArrayLike) -> FloatArray:
     return arr
 
 
-class NavState(NamedTuple):
+def _check_sample(t: float, gyro: FloatArray, accel: FloatArray) -> None:
+    """RecordError for a sample the kernel refused: a shape other than (3,) or a non-finite value."""
+    for name, v in (("gyro_b_radps", gyro), ("accel_b_mps2", accel)):
+        if v.shape != (3,):
+            raise RecordError(f"expected {name} of shape (3,), got shape {v.shape}")
+    if not (math.isfinite(t) and np.all(np.isfinite(gyro)) and np.all(np.isfinite(accel))):
+        raise RecordError(f"non-finite sample at t={t}: gyro {gyro.tolist()}, accel {accel.tolist()}")
+
+
+class NavState:
     """The navigator's estimate after one sample (world frame, see the package conventions).
 
     Attributes
@@ -87,14 +105,85 @@ class NavState(NamedTuple):
         At rest by the causal detector (Alg. 1); the static period counts as at rest.
     calibrated : bool
         False while the static period is being measured (the other fields are then NaN/False).
+    unaided_s : float
+        Time since the last rest update, s (:mod:`imunav.validity`).
+    pos_std_m : (3,) m
+        Position standard deviation per world axis (the error budget of :mod:`imunav.validity`).
+    valid : bool
+        ``unaided_s <= ValiditySettings.max_unaided_s`` (False while calibrating).
+    segment : int
+        How many gaps came before this sample: each gap starts a new, separately calibrated segment.
+
+    The vectors are views of one array per sample, made when read: a per-sample
+    call from Python pays for one copy, not for ten fields.
     """
 
+    __slots__ = ("_max_unaided_s", "_values", "calibrated", "segment", "stationary", "t_s")
+    _fields = (
+        "t_s",
+        "pos_w_m",
+        "vel_w_mps",
+        "euler_rad",
+        "stationary",
+        "calibrated",
+        "unaided_s",
+        "pos_std_m",
+        "valid",
+        "segment",
+    )
     t_s: float
-    pos_w_m: FloatArray
-    vel_w_mps: FloatArray
-    euler_rad: FloatArray
     stationary: bool
     calibrated: bool
+    segment: int
+    _values: FloatArray  # pos (3), vel (3), euler (3), unaided_s, pos_std_m (3)
+    _max_unaided_s: float
+
+    @property
+    def pos_w_m(self) -> FloatArray:
+        return self._values[0:3]
+
+    @property
+    def vel_w_mps(self) -> FloatArray:
+        return self._values[3:6]
+
+    @property
+    def euler_rad(self) -> FloatArray:
+        return self._values[6:9]
+
+    @property
+    def unaided_s(self) -> float:
+        return float(self._values[9])
+
+    @property
+    def pos_std_m(self) -> FloatArray:
+        return self._values[10:13]
+
+    @property
+    def valid(self) -> bool:
+        return bool(self._values[9] <= self._max_unaided_s)
+
+    def _asdict(self) -> dict[str, Any]:
+        return {name: getattr(self, name) for name in self._fields}
+
+    def __repr__(self) -> str:
+        return "NavState(" + ", ".join(f"{k}={v!r}" for k, v in self._asdict().items()) + ")"
+
+
+def _state(
+    t: float, values: FloatArray, stationary: bool, calibrated: bool, segment: int, max_unaided_s: float
+) -> NavState:
+    """A NavState without a Python ``__init__`` call (the per-sample path)."""
+    st = _new(NavState)
+    st.t_s = t
+    st._values = values
+    st.stationary = stationary
+    st.calibrated = calibrated
+    st.segment = segment
+    st._max_unaided_s = max_unaided_s
+    return st
+
+
+_new = object.__new__
 
 
 class NavChunk(NamedTuple):
@@ -106,23 +195,38 @@ class NavChunk(NamedTuple):
     euler_rad: FloatArray
     stationary: BoolArray
     calibrated: BoolArray
+    unaided_s: FloatArray
+    pos_std_m: FloatArray
+    valid: BoolArray
+    segment: IntArray
 
 
-def _uncalibrated(t_s: FloatArray) -> NavChunk:
+def _uncalibrated(t_s: FloatArray, segment: int) -> NavChunk:
     m = t_s.size
     nan = np.full((m, 3), np.nan)
-    return NavChunk(t_s, nan, nan.copy(), nan.copy(), np.zeros(m, bool), np.zeros(m, bool))
+    no = np.zeros(m, bool)
+    return NavChunk(
+        t_s,
+        nan,
+        nan.copy(),
+        nan.copy(),
+        no,
+        no.copy(),
+        np.full(m, np.nan),
+        nan.copy(),
+        no.copy(),
+        np.full(m, segment),
+    )
 
 
 def _part(chunk: NavChunk, rows: slice) -> NavChunk:
-    return NavChunk(
-        chunk.t_s[rows],
-        chunk.pos_w_m[rows],
-        chunk.vel_w_mps[rows],
-        chunk.euler_rad[rows],
-        chunk.stationary[rows],
-        chunk.calibrated[rows],
-    )
+    return NavChunk._make(field[rows] for field in chunk)
+
+
+def _concat(chunks: list[NavChunk]) -> NavChunk:
+    if len(chunks) == 1:
+        return chunks[0]
+    return NavChunk._make(np.concatenate(parts) for parts in zip(*chunks, strict=True))
 
 
 class Navigator:
@@ -162,14 +266,23 @@ class Navigator:
             raise SettingsError(f"check_every must be >= 1, got {check_every}")
         self._check_every = check_every
         self._static: StaticSettings = self._settings.static
+        self._max_unaided_s = self._settings.validity.max_unaided_s
+        self._t_last = -np.inf
+        self._segment = 0
+        self._gaps: list[tuple[float, float]] = []
+        self._restart()
+
+    def _restart(self) -> None:
+        """Back to calibrating (a new navigator, or a new segment after a gap)."""
         self._buf_t = np.empty(1024)
         self._buf_g = np.empty((1024, 3))
         self._buf_a = np.empty((1024, 3))
         self._n_buf = 0
         self._next_check = 0
-        self._t_last = -np.inf
+        self._max_step_s = np.inf  # a longer step is a gap; known once calibrated
         self._state: FloatArray | None = None
-        self._out: FloatArray = np.zeros(9)
+        self._one: Callable[..., int] | None = None  # the compiled per-sample step, once calibrated
+        self._out: FloatArray = np.zeros(13)
         self._token: FloatArray = np.empty(0)
         self._calibration: Calibration | None = None
         self._backfill: NavChunk | None = None
@@ -186,8 +299,13 @@ class Navigator:
         """The calibration of the static period (None until calibrated)."""
         return self._calibration
 
+    @property
+    def gaps(self) -> list[tuple[float, float]]:
+        """``(t_before_s, t_after_s)`` of every gap so far; each started a new segment."""
+        return list(self._gaps)
+
     def backfill(self) -> NavChunk | None:
-        """Outputs of the samples returned with ``calibrated=False`` (None until calibrated)."""
+        """Outputs of the current segment's samples returned uncalibrated (None until calibrated)."""
         return self._backfill
 
     def update(self, t_s: float, gyro_b_radps: ArrayLike, accel_b_mps2: ArrayLike) -> NavState:
@@ -199,29 +317,30 @@ class Navigator:
         t = _scalar_time(t_s)
         gyro = _vector3("gyro_b_radps", gyro_b_radps)
         accel = _vector3("accel_b_mps2", accel_b_mps2)
-        if not math.isfinite(t):
-            raise RecordError(f"non-finite time t_s={t}")
         if not t > self._t_last:
+            if not math.isfinite(t):
+                raise RecordError(f"non-finite time t_s={t}")
             raise RecordError(f"t_s must be strictly increasing: got t={t} after t={self._t_last}")
-        if self._state is None:
-            if not (np.all(np.isfinite(gyro)) and np.all(np.isfinite(accel))):
-                raise RecordError(f"non-finite sample at t={t}: gyro {gyro.tolist()}, accel {accel.tolist()}")
+        if t - self._t_last > self._max_step_s:  # a gap after a calibrated sample (inf before)
+            _check_sample(t, gyro, accel)
+            self._gap(t)
+        if self._one is None:
+            _check_sample(t, gyro, accel)
+            if t - self._t_last > self._step_limit():  # a gap while calibrating
+                self._gap(t)
             self._t_last = t
-            chunk = self._calibrating(np.array([t]), gyro.reshape(1, 3), accel.reshape(1, 3), False)
-            return NavState(
-                t,
-                chunk.pos_w_m[0],
-                chunk.vel_w_mps[0],
-                chunk.euler_rad[0],
-                bool(chunk.stationary[0]),
-                bool(chunk.calibrated[0]),
+            c = self._calibrating(np.array([t]), gyro.reshape(1, 3), accel.reshape(1, 3), False)
+            values = np.concatenate(
+                [c.pos_w_m[0], c.vel_w_mps[0], c.euler_rad[0], c.unaided_s[:1], c.pos_std_m[0]]
             )
-        code = navloop.causal_one(self._token, self._state, t, gyro, accel)
-        if code < 0:  # the kernel checks finiteness first and leaves its state untouched
-            raise RecordError(f"non-finite sample at t={t}: gyro {gyro.tolist()}, accel {accel.tolist()}")
+            return _state(
+                t, values, bool(c.stationary[0]), bool(c.calibrated[0]), self._segment, self._max_unaided_s
+            )
+        code = self._one(self._token, self._state, t, gyro, accel)
+        if code < 0:  # the kernel checks shape and finiteness first and leaves its state untouched
+            _check_sample(t, gyro, accel)
         self._t_last = t
-        o = self._out.copy()
-        return NavState(t, o[0:3], o[3:6], o[6:9], code == 1, True)
+        return _state(t, self._out.copy(), code == 1, True, self._segment, self._max_unaided_s)
 
     def update_many(self, t_s: ArrayLike, gyro_b_radps: ArrayLike, accel_b_mps2: ArrayLike) -> NavChunk:
         """Process a chunk: times (m,), body rates (m, 3), specific forces (m, 3)."""
@@ -233,23 +352,68 @@ class Navigator:
             got = f"{t.shape}, {gyro.shape}, {accel.shape}"
             raise RecordError(f"expected shapes t (m,), gyro (m, 3), accel (m, 3), got {got}")
         if m == 0:
-            return _uncalibrated(t)
-        if not (t[0] > self._t_last and np.all(t[1:] > t[:-1])):
-            raise RecordError("t_s must be strictly increasing (also across chunks)")
+            return _uncalibrated(t, self._segment)
         if not (np.all(np.isfinite(gyro)) and np.all(np.isfinite(accel)) and np.all(np.isfinite(t))):
             raise RecordError("non-finite value in the chunk")
-        self._t_last = float(t[-1])
-        if self._state is None:
-            return self._calibrating(t, gyro, accel, True)
-        return self._run(t, gyro, accel)
+        if not (t[0] > self._t_last and np.all(t[1:] > t[:-1])):
+            raise RecordError("t_s must be strictly increasing (also across chunks)")
+        parts: list[NavChunk] = []
+        lo = 0
+        while lo < m:
+            hi = self._gap_free(t, lo)
+            if hi == lo:  # a gap before t[lo]: a new segment starts there
+                self._gap(float(t[lo]))
+                continue
+            self._t_last = float(t[hi - 1])
+            if self._state is None:
+                parts.append(self._calibrating(t[lo:hi], gyro[lo:hi], accel[lo:hi], True))
+            else:
+                parts.append(self._run(t[lo:hi], gyro[lo:hi], accel[lo:hi]))
+            lo = hi
+        return _concat(parts)
 
     # ---- internals --------------------------------------------------------------------------
+
+    def _gap(self, t: float) -> None:
+        """A gap before ``t``: record it and start a new segment (calibrating again)."""
+        self._gaps.append((self._t_last, t))
+        self._segment += 1
+        self._restart()
+
+    def _step_limit(self) -> float:
+        """The longest step that is not a gap: a few periods of the static period once calibrated,
+        else of the mean step of what has been buffered (inf before two samples)."""
+        if self._state is not None or self._n_buf < 2:
+            return self._max_step_s
+        n = self._n_buf
+        return self._settings.max_gap_periods * float(self._buf_t[n - 1] - self._buf_t[0]) / (n - 1)
+
+    def _gap_free(self, t: FloatArray, lo: int) -> int:
+        """End of the gap-free run of ``t[lo:]``: the index of the first sample after a gap, or len(t)."""
+        if self._state is not None:
+            steps = np.diff(t[lo:], prepend=self._t_last)
+            big = np.flatnonzero(steps > self._max_step_s)
+            return lo + int(big[0]) if big.size else t.size
+        # calibrating: each step against the mean step of the samples before it (as update() does)
+        n = self._n_buf
+        head = np.concatenate([self._buf_t[:n], t[lo:]])
+        k = np.arange(n, head.size)
+        ok = k >= 2
+        limit = np.full(k.size, np.inf)
+        limit[ok] = self._settings.max_gap_periods * (head[k[ok] - 1] - head[0]) / (k[ok] - 1)
+        steps = head[k] - head[np.maximum(k - 1, 0)]
+        big = np.flatnonzero(steps > limit)
+        return lo + int(big[0]) if big.size else t.size
 
     def _run(self, t: FloatArray, gyro: FloatArray, accel: FloatArray) -> NavChunk:
         if self._state is None:
             raise RuntimeError("_run before calibration")  # internal: callers check calibrated
         o = pipeline.run_causal(self._token, self._state, t, gyro, accel)
-        return NavChunk(t, o.pos, o.vel, o.euler, o.still, np.ones(t.size, dtype=np.bool_))
+        ok = np.ones(t.size, dtype=np.bool_)
+        valid = o.unaided <= self._max_unaided_s
+        return NavChunk(
+            t, o.pos, o.vel, o.euler, o.still, ok, o.unaided, o.pos_std, valid, np.full(t.size, self._segment)
+        )
 
     def _append(self, t: FloatArray, gyro: FloatArray, accel: FloatArray) -> None:
         need = self._n_buf + t.size
@@ -267,17 +431,23 @@ class Navigator:
         n_before = self._n_buf
         self._append(t, gyro, accel)
         if not whole_chunk and self._n_buf < self._next_check:
-            return _uncalibrated(t)
+            return _uncalibrated(t, self._segment)
         log = self._decided()
         if log is None:
-            return _uncalibrated(t)
+            return _uncalibrated(t, self._segment)
         # calibrate exactly as navigate(log, causal=True) does, then run the buffer through the kernel
         calib = calibrate(log, None, self._static)
         cal_hi = int(np.searchsorted(log.t_s, calib.stop_s, side="right"))
         self._calibration = calib
         self._token, self._state = pipeline.causal_buffer(log, calib, self._method, self._settings, cal_hi)
-        self._out = navbuffer.block(self._state, navbuffer.B_NAV)[navbuffer.N_OUT : navbuffer.N_OUT + 9]
+        nav_block = navbuffer.block(self._state, navbuffer.B_NAV)
+        self._out = nav_block[navbuffer.N_OUT : navbuffer.N_VOUT + 4]
+        self._max_step_s = self._settings.max_gap_periods * float(
+            np.median(np.diff(log.t_s[: max(cal_hi, 2)]))
+        )
         everything = self._run(log.t_s, log.gyro_b_radps, log.accel_b_mps2)
+        any_stride = np.zeros(6)[::2]  # the entry point for float64 1-d arrays of any layout
+        self._one = entry_point(navloop.causal_one, self._token, self._state, 0.0, any_stride, any_stride)
         self._backfill = _part(everything, slice(0, n_before))
         self._buf_t = np.empty(0)
         self._buf_g = self._buf_a = np.empty((0, 3))

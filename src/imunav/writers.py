@@ -10,7 +10,10 @@ from __future__ import annotations
 
 import json
 import math
+import os
+from collections import deque
 from collections.abc import Callable, Mapping
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any, Final
 
@@ -79,9 +82,9 @@ def write_tum(traj: Trajectory, path: str | Path) -> Path:
     No header line, so ``evo_traj tum`` and ``evo_ape tum`` read it unchanged.
     """
 
-    def rows(sl: slice) -> tuple[NDArray[np.float64], None]:
+    def rows(sl: slice) -> tuple[NDArray[np.float64], tuple[int, ...]]:
         quat = euler_zyx_to_quat_wxyz(traj.euler_rad[sl])
-        return np.column_stack([traj.t_s[sl], traj.pos_w_m[sl], quat[:, 1:4], quat[:, 0]]), None
+        return np.column_stack([traj.t_s[sl], traj.pos_w_m[sl], quat[:, 1:4], quat[:, 0]]), ()
 
     return _stream(Path(path), len(traj), rows, " ", header=None)
 
@@ -107,13 +110,24 @@ def euler_zyx_to_quat_wxyz(euler_rad: NDArray[np.float64]) -> NDArray[np.float64
 
 
 def write_csv(traj: Trajectory, path: str | Path) -> Path:
-    """CSV ``t_s,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,roll_rad,pitch_rad,yaw_rad,stationary`` (stationary 0/1)."""
+    """CSV ``t_s,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,roll_rad,pitch_rad,yaw_rad,stationary`` (0/1).
 
-    def rows(sl: slice) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-        table = np.column_stack([traj.t_s[sl], traj.pos_w_m[sl], traj.vel_w_mps[sl], traj.euler_rad[sl]])
-        return table, traj.stationary[sl].astype(np.int64)
+    Then, where the trajectory has them (every ``navigate`` result), the validity columns
+    ``unaided_s,pos_std_m,valid``: time since the last rest update, the 3-D position standard
+    deviation (root sum of the three axes' variances), and the valid flag (0/1).
+    """
+    validity = traj.unaided_s is not None and traj.pos_std_m is not None and traj.valid is not None
 
-    return _stream(Path(path), len(traj), rows, ",", header=CSV_HEADER)
+    def rows(sl: slice) -> tuple[NDArray[np.float64], tuple[int, ...]]:
+        cols = [traj.t_s[sl], traj.pos_w_m[sl], traj.vel_w_mps[sl], traj.euler_rad[sl], traj.stationary[sl]]
+        if validity:
+            std = np.sqrt(np.sum(np.square(traj.pos_std_m[sl]), axis=1))  # type: ignore[index]
+            cols += [traj.unaided_s[sl], std, traj.valid[sl]]  # type: ignore[index]
+            return np.column_stack(cols), (10, 13)
+        return np.column_stack(cols), (10,)
+
+    header = CSV_HEADER + (",unaided_s,pos_std_m,valid" if validity else "")
+    return _stream(Path(path), len(traj), rows, ",", header=header)
 
 
 def write_euroc_imu(log: ImuLog, path: str | Path) -> Path:
@@ -230,21 +244,37 @@ def _seconds_to_ns(t_s: NDArray[np.float64]) -> NDArray[np.int64]:
 
 #: Rows built and formatted at a time: ~10 MB of arrays and text, whatever the trajectory's length.
 CHUNK_ROWS: Final = 1 << 16
+#: Threads that build and format chunks while the caller's thread writes (two: this is I/O next
+#: to a navigation run, not a reason to take every core).
+WRITER_THREADS: Final = min(2, os.cpu_count() or 1)
 
-Rows = Callable[[slice], tuple[NDArray[np.float64], NDArray[np.int64] | None]]
+Rows = Callable[[slice], tuple[NDArray[np.float64], tuple[int, ...]]]
 
 
 def _stream(p: Path, n: int, rows: Rows, sep: str, header: str | None) -> Path:
-    """Write ``n`` rows made by ``rows(slice)`` (a float table and an optional int flag column) to ``p``."""
-    with p.open("wb") as fh:
+    """Write ``n`` rows made by ``rows(slice)`` (a float table and its integer columns) to ``p``.
+
+    Chunks of :data:`CHUNK_ROWS` rows are built and formatted on :data:`WRITER_THREADS` threads
+    (the formatting kernel releases the GIL) and written in order; at most one chunk per thread
+    and the one being written are held, so memory stays bounded whatever ``n``.
+    """
+
+    def text(start: int) -> bytes:
+        table, int_cols = rows(slice(start, start + CHUNK_ROWS))
+        return b"".join(format_rows(table, sep, int_cols, chunk_rows=CHUNK_ROWS))
+
+    with p.open("wb") as fh, ThreadPoolExecutor(max_workers=WRITER_THREADS) as pool:
         if header is not None:
             fh.write(header.encode() + b"\n")
-        for a in range(0, n, CHUNK_ROWS):
-            table, flags = rows(slice(a, a + CHUNK_ROWS))
-            for text in format_rows(table, sep, flags, chunk_rows=CHUNK_ROWS):
-                fh.write(text)
+        pending: deque[Future[bytes]] = deque()
+        for start in range(0, n, CHUNK_ROWS):
+            pending.append(pool.submit(text, start))
+            if len(pending) > WRITER_THREADS:
+                fh.write(pending.popleft().result())
+        while pending:
+            fh.write(pending.popleft().result())
     return p
 
 
 def _write_table(p: Path, table: NDArray[np.float64], sep: str, header: str | None) -> Path:
-    return _stream(p, table.shape[0], lambda sl: (table[sl], None), sep, header)
+    return _stream(p, table.shape[0], lambda sl: (table[sl], ()), sep, header)

@@ -42,11 +42,16 @@ from imunav.errors import CalibrationError, ImuNavWarning
 from imunav.evaluate import EvaluationReport, evaluate
 from imunav.records import GroundTruth, ImuLog, Trajectory
 from imunav.report.evaluation import plot_errors
+from imunav.settings import NavSettings
 
 METHODS: tuple[str, ...] = ("raw", "lpf", "kf", "kf-zvc")
 
 #: End-point errors published by the Gait-Tracking authors (xioTechnologies/Gait-Tracking README), m.
 XIO_PUBLISHED_M: dict[str, float] = {"short_walk": 0.082, "long_walk": 0.421}
+#: Gaps bridged, announced in the rows' notes (the default, 5 periods, would end these logs early):
+#: the long walk's one 7-sample gap, the PX4 sample's six gaps of up to 16 periods.
+XIO_MAX_GAP_PERIODS = 10.0
+PX4_MAX_GAP_PERIODS = 20.0
 #: Approximate walked distance of each xio loop (SOURCES.md), m.
 XIO_WALK_M: dict[str, float] = {"short_walk": 25.0, "long_walk": 60.0}
 #: EuRoC: documented static period at the start (SOURCES.md: 0-3.5 s), used when the search refuses, s.
@@ -243,13 +248,16 @@ def _px4(ctx: _Ctx) -> Iterator[SuiteRow]:
         imu_file=_rel(ctx, path),
         truth="attitude: PX4 EKF2 vehicle_attitude (q_NED<-FRD -> NWU/FLU); position: 0 (on a bench)",
         alignment="origin-yaw",
-        notes="69 s, rotated by hand 2.4-6.3 s, else still; end-point error = final displacement",
+        notes="69 s, rotated by hand 2.4-6.3 s, else still; end-point error = final displacement; "
+        "integrated across its 6 logging gaps of 25-65 ms at 250 Hz "
+        f"(max_gap_periods {PX4_MAX_GAP_PERIODS:g}, the CLI's --max-gap; by default it ends at the first)",
     )
     if not path.is_file():
         yield from skipped_rows(name, name, ctx.methods, f"missing {path}")
         return
     log, truth = _read(path), read_px4_attitude_truth(path)
-    yield from _per_method(ctx, base, log, _evaluated(truth))
+    bridged = {"settings": NavSettings(max_gap_periods=PX4_MAX_GAP_PERIODS)}
+    yield from _per_method(ctx, base, log, _evaluated(truth), nav_kw=bridged)
 
 
 def _loop_closure(label: str) -> Callable[[Trajectory], tuple[dict[str, Any], EvaluationReport | None, str]]:
@@ -287,7 +295,8 @@ def _xio(ctx: _Ctx) -> Iterator[SuiteRow]:
             truth="loop closure: final displacement = 0",
             alignment="none (final minus first position)",
             notes=f"foot-mounted NGIMU, ~{XIO_WALK_M[label]:g} m loop; published (Gait-Tracking) "
-            f"{XIO_PUBLISHED_M[label]} m; settings: imunav.presets 'foot'",
+            f"{XIO_PUBLISHED_M[label]} m; settings: imunav.presets 'foot'; max_gap_periods "
+            f"{XIO_MAX_GAP_PERIODS:g} (the CLI's --max-gap: the long walk has a 7-sample gap at 53.6 s)",
         )
         if not path.is_file():
             yield from skipped_rows(name, name, ctx.methods, f"missing {path}")
@@ -297,7 +306,7 @@ def _xio(ctx: _Ctx) -> Iterator[SuiteRow]:
             from imunav.presets import get_preset
 
             log = _read(path)
-            foot = {"settings": get_preset("foot")}
+            foot = {"settings": replace(get_preset("foot"), max_gap_periods=XIO_MAX_GAP_PERIODS)}
             yield from _per_method(ctx, base, log, _loop_closure(label), nav_kw=foot)
 
         yield from _guarded(ctx, name, name, rows)

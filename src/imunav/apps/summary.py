@@ -26,9 +26,16 @@ def run_summary(log: ImuLog, traj: Trajectory) -> dict[str, Any]:
         "distance_m": traj.path_length_m,
         "straight_line_m": float(np.linalg.norm(traj.pos_w_m[-1] - traj.pos_w_m[0])),
         "stationary_share": float(np.mean(traj.stationary)),
-        "warnings": list(log.meta.get("warnings", [])),
+        "warnings": list(dict.fromkeys([*log.meta.get("warnings", []), *traj.meta.get("warnings", [])])),
         "gaps": [list(map(float, g)) for g in log.meta.get("gaps", [])],
     }
+    if traj.meta.get("aiding"):
+        out["aiding"] = traj.meta["aiding"]
+    if traj.valid is not None and traj.unaided_s is not None:
+        out["valid_share"] = float(np.mean(traj.valid))
+        out["longest_unaided_s"] = float(np.max(traj.unaided_s))
+    if traj.pos_std_m is not None:
+        out["final_pos_std_m"] = float(np.sqrt(np.sum(np.square(traj.pos_std_m[-1]))))
     if traj.calibration is not None:
         out["calibration"] = traj.calibration.as_dict()
     if traj.gyro_bias_b_radps is not None:
@@ -66,6 +73,15 @@ def format_summary(summary: dict[str, Any]) -> str:
         f"distance   {summary['distance_m']:.3f} m travelled, {summary['straight_line_m']:.3f} m from start",
         f"stationary {100 * summary['stationary_share']:.1f} % of the time",
     ]
+    if "aiding" in summary:
+        lines.append(f"aiding     {summary['aiding']}")
+    if "valid_share" in summary:
+        std = summary.get("final_pos_std_m")
+        lines.append(
+            f"validity   valid {100 * summary['valid_share']:.1f} % of the time; longest unaided "
+            f"{summary['longest_unaided_s']:.2f} s"
+            + (f"; final position std {std:.3g} m" if std is not None else "")
+        )
     if summary["gaps"]:
         lines.append(f"gaps       {len(summary['gaps'])} flagged (first at {summary['gaps'][0][0]:.3f} s)")
     return "\n".join(lines)

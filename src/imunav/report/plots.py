@@ -33,6 +33,21 @@ def shade_stationary(ax: Axes, t_s: FloatArray, stationary: BoolArray) -> None:
         ax.axvspan(t_s[a], t_s[b - 1], color="0.85", lw=0, label="stationary" if i == 0 else None)
 
 
+def shade_invalid(ax: Axes, t_s: FloatArray, valid: BoolArray) -> None:
+    """Hatch the stretches where the solution is not valid (too long without a rest update)."""
+    for i, (a, b) in enumerate(stationary_runs(~valid)):
+        ax.axvspan(
+            t_s[a],
+            t_s[b - 1],
+            facecolor="none",
+            edgecolor="tab:red",
+            hatch="//",
+            lw=0,
+            alpha=0.35,
+            label="not valid" if i == 0 else None,
+        )
+
+
 def compensated_signals(traj: Trajectory) -> tuple[FloatArray, FloatArray]:
     """Body rates and world acceleration as the filters used them (biases removed, zero at rest).
 
@@ -71,12 +86,30 @@ def plot_run(
         paths.append(path)
 
     def per_axis(
-        name: str, title: str, ylabels: list[str], curves: list[tuple[FloatArray, dict[str, Any]]]
+        name: str,
+        title: str,
+        ylabels: list[str],
+        curves: list[tuple[FloatArray, dict[str, Any]]],
+        band: FloatArray | None = None,
     ) -> None:
-        """Three stacked axes (x, y, z or roll, pitch, yaw), rest shaded, one line per curve."""
+        """Three stacked axes (x, y, z or roll, pitch, yaw), rest shaded, one line per curve;
+        ``band``: a +-2 sigma band around the first curve, and the invalid stretches hatched."""
         fig, axs = plt.subplots(3, 1, sharex=True, figsize=(9, 7))
         for i, ax in enumerate(axs):
             shade_stationary(ax, t, traj.stationary)
+            if band is not None:
+                centre = curves[0][0][:, i]
+                ax.fill_between(
+                    t,
+                    centre - 2 * band[:, i],
+                    centre + 2 * band[:, i],
+                    color="tab:purple",
+                    alpha=0.15,
+                    lw=0,
+                    label="±2 sigma (error budget)" if i == 0 else None,
+                )
+                if traj.valid is not None:
+                    shade_invalid(ax, t, traj.valid)
             for data, style in curves:
                 ax.plot(t, data[:, i], **style)
             ax.set_ylabel(ylabels[i])
@@ -112,9 +145,11 @@ def plot_run(
     )
     per_axis(
         "position.png",
-        "Position per axis (world)",
+        "Position per axis (world)"
+        + ("; hatched: not valid (unaided too long)" if traj.valid is not None else ""),
         [f"{a} [m]" for a in AXES],
-        [(traj.pos_w_m, {"color": "tab:purple"})],
+        [(traj.pos_w_m, {"color": "tab:purple", "label": "position"})],
+        band=traj.pos_std_m,
     )
 
     fig, ax = plt.subplots(figsize=(6.5, 6))
