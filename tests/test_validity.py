@@ -19,8 +19,8 @@ from imunav.validity import ValiditySettings, validity_kernel, validity_state
 
 def _budget_oracle(t: np.ndarray, rested: np.ndarray, vp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The error budget of imunav.validity written out in numpy: intervals between rest samples."""
-    vrw2, ba2, arw2, bg2, t_static = vp
-    rested = rested | (t <= t_static)
+    vrw2, ba2, arw2, bg2 = vp[:4] * [3, 4, 20, 36]  # the budget's densities from its coefficients
+    rested = rested | (t <= vp[4])
 
     def grow(tau: float) -> tuple[float, float]:
         common = vrw2 * tau**3 / 3 + ba2 * tau**4 / 4
@@ -44,7 +44,7 @@ def test_validity_kernel_matches_the_numpy_budget() -> None:
     rng = np.random.default_rng(3)
     t = np.cumsum(rng.uniform(0.005, 0.015, 3000))
     rested = rng.random(3000) < 0.2
-    vp = np.array([4e-6, 1e-4, 2e-7, 9e-6, t[49]])  # the first 50 samples: the static period
+    vp = np.array([4e-6 / 3, 1e-4 / 4, 2e-7 / 20, 9e-6 / 36, t[49]])  # static period: 50 samples
     unaided, std = np.empty(t.size), np.empty((t.size, 3))
     validity_kernel(vp, 0, validity_state(), 0, t, rested, unaided, std)
     ref_u, ref_s = _budget_oracle(t, rested, vp)

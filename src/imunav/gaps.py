@@ -50,6 +50,8 @@ def find_gaps(t_s: FloatArray, max_gap_periods: float = MAX_GAP_PERIODS) -> list
     if t.size < 3:
         return []
     steps = np.diff(t)
+    if float(steps.max()) <= max_gap_periods * float(steps.min()):
+        return []  # no step can exceed the limit (the median is >= the shortest step): no median needed
     limit = max_gap_periods * float(np.median(steps))
     idx = np.flatnonzero(steps > limit)
     return [(int(k) + 1, float(steps[k])) for k in idx]

@@ -22,7 +22,6 @@ from imunav.methods import Method
 from imunav.settings import NavSettings
 from imunav.stationary import DETECTOR_PARAMS_SIZE
 from imunav.strapdown import STRAPDOWN_STATE_SIZE
-from imunav.validity import VALIDITY_PARAMS_SIZE, VALIDITY_STATE_SIZE
 
 # ---- the composer's own block: switches, constants, per-run state -------------------------------
 N_LITERAL_ACCEL, N_DB_TH, N_GRAV, N_MU0, N_CALHI, N_MINLEN = 3, 7, 8, 9, 12, 13
@@ -66,8 +65,6 @@ BLOCK_NAMES = (
     "accel_p",
     "accel_s",
     "strapdown",
-    "validity_p",
-    "validity_s",
     "detector_s",
     "lowpass_p",
     "lowpass_s",
@@ -75,9 +72,11 @@ BLOCK_NAMES = (
     "alg2_rate_s",
     "alg2_accel_p",
     "alg2_accel_s",
+    "validity_p",
+    "validity_s",
 )
-B_NAV, B_DP, B_GP, B_GS, B_AP, B_AS, B_SD, B_VP, B_VS, B_DS = range(10)
-B_LP, B_LS, B_ZGP, B_ZGS, B_ZAP, B_ZAS = range(10, 16)
+B_NAV, B_DP, B_GP, B_GS, B_AP, B_AS, B_SD, B_DS = range(8)
+B_LP, B_LS, B_ZGP, B_ZGS, B_ZAP, B_ZAS, B_VP, B_VS = range(8, 16)
 HEADER = 2 * len(BLOCK_NAMES)
 FIXED_SIZES = {
     "nav": NAV_SIZE,
@@ -87,19 +86,26 @@ FIXED_SIZES = {
     "accel_p": ACCEL_PARAMS_SIZE,
     "accel_s": ACCEL_STATE_SIZE,
     "strapdown": STRAPDOWN_STATE_SIZE,
-    "validity_p": VALIDITY_PARAMS_SIZE,
-    "validity_s": VALIDITY_STATE_SIZE,
 }
-O_NAV = HEADER
-O_DP = O_NAV + NAV_SIZE
-O_GP = O_DP + DETECTOR_PARAMS_SIZE
-O_GS = O_GP + GYRO_PARAMS_SIZE
-O_AP = O_GS + GYRO_STATE_SIZE
-O_AS = O_AP + ACCEL_PARAMS_SIZE
-O_SD = O_AS + ACCEL_STATE_SIZE
-O_VP = O_SD + STRAPDOWN_STATE_SIZE
-O_VS = O_VP + VALIDITY_PARAMS_SIZE
-O_DS = O_VS + VALIDITY_STATE_SIZE
+#: float64 values per 64-byte cache line: every block starts on a line of a line-aligned buffer, so
+#: a block's placement does not depend on the sizes of the blocks before it (adding the validity
+#: blocks moved the detector's ring by 19 values and cost 15 % of the causal kernel's speed).
+LINE = 8
+
+
+def _line(n: int) -> int:
+    """``n`` rounded up to a whole cache line."""
+    return -(-n // LINE) * LINE
+
+
+O_NAV = _line(HEADER)
+O_DP = _line(O_NAV + NAV_SIZE)
+O_GP = _line(O_DP + DETECTOR_PARAMS_SIZE)
+O_GS = _line(O_GP + GYRO_PARAMS_SIZE)
+O_AP = _line(O_GS + GYRO_STATE_SIZE)
+O_AS = _line(O_AP + ACCEL_PARAMS_SIZE)
+O_SD = _line(O_AS + ACCEL_STATE_SIZE)
+O_DS = _line(O_SD + STRAPDOWN_STATE_SIZE)
 
 
 class Blocks:
@@ -115,14 +121,19 @@ class Blocks:
                 raise ValueError(f"block {name} must hold {size} values, got {self.blocks[name].size}")
 
     def pack(self) -> FloatArray:
-        """One float64 buffer: (start, stop) of every block, then the blocks."""
-        sizes = [self.blocks[name].size for name in BLOCK_NAMES]
-        buf = np.zeros(HEADER + sum(sizes))
-        at = HEADER
+        """One float64 buffer, 64-byte aligned: (start, stop) of every block, then the blocks,
+        each starting on a cache line (the fixed ones at ``O_*``)."""
+        starts, at = [], HEADER
+        for name in BLOCK_NAMES:
+            starts.append(_line(at))
+            at = starts[-1] + self.blocks[name].size
+        raw = np.zeros(at + LINE)
+        lead = (-raw.ctypes.data // raw.itemsize) % LINE  # np.zeros is 16-byte aligned
+        buf = raw[lead : lead + at]
         for i, name in enumerate(BLOCK_NAMES):
-            buf[2 * i], buf[2 * i + 1] = at, at + sizes[i]
-            buf[at : at + sizes[i]] = self.blocks[name]
-            at += sizes[i]
+            a, size = starts[i], self.blocks[name].size
+            buf[2 * i], buf[2 * i + 1] = a, a + size
+            buf[a : a + size] = self.blocks[name]
         return buf
 
 
@@ -147,8 +158,6 @@ def offsets(buf: NDArray[np.float64]) -> tuple[int, ...]:
         O_AP,
         O_AS,
         O_SD,
-        O_VP,
-        O_VS,
         O_DS,
         int(buf[2 * B_LP]),
         int(buf[2 * B_LS]),
@@ -156,4 +165,6 @@ def offsets(buf: NDArray[np.float64]) -> tuple[int, ...]:
         int(buf[2 * B_ZGS]),
         int(buf[2 * B_ZAP]),
         int(buf[2 * B_ZAS]),
+        int(buf[2 * B_VP]),
+        int(buf[2 * B_VS]),
     )

@@ -284,19 +284,27 @@ def _store(
     b1: float,
     b2: float,
     biases: tuple[float, float, float, float, float, float],
-    pos: NDArray[np.float64],
-    vel: NDArray[np.float64],
-    euler: NDArray[np.float64],
-    gbias: NDArray[np.float64],
-    abias: NDArray[np.float64],
+    validity: tuple[float, float, float],
+    pos_w: NDArray[np.float64],
+    vel_w: NDArray[np.float64],
+    euler_rad: NDArray[np.float64],
+    gyro_bias_b: NDArray[np.float64],
+    accel_bias_w: NDArray[np.float64],
     inputs: NDArray[np.float64],
+    unaided_s: NDArray[np.float64],
+    pos_std_w: NDArray[np.float64],
 ) -> None:
-    """Write one sample's outputs; ``inputs`` (n, 12: filter inputs, then bias states) when it has rows."""
-    pos[k, 0], pos[k, 1], pos[k, 2] = out[0], out[1], out[2]
-    vel[k, 0], vel[k, 1], vel[k, 2] = out[3], out[4], out[5]
-    euler[k, 0], euler[k, 1], euler[k, 2] = out[6], out[7], out[8]
-    gbias[k, 0], gbias[k, 1], gbias[k, 2] = b0 + biases[0], b1 + biases[1], b2 + biases[2]
-    abias[k, 0], abias[k, 1], abias[k, 2] = biases[3], biases[4], biases[5]
+    """Write one sample's outputs; ``inputs`` (n, 12: filter inputs, then bias states) when it has rows.
+
+    ``validity``: (unaided_s, horizontal and vertical position std) of :func:`validity_step`.
+    """
+    pos_w[k, 0], pos_w[k, 1], pos_w[k, 2] = out[0], out[1], out[2]
+    vel_w[k, 0], vel_w[k, 1], vel_w[k, 2] = out[3], out[4], out[5]
+    euler_rad[k, 0], euler_rad[k, 1], euler_rad[k, 2] = out[6], out[7], out[8]
+    gyro_bias_b[k, 0], gyro_bias_b[k, 1], gyro_bias_b[k, 2] = b0 + biases[0], b1 + biases[1], b2 + biases[2]
+    accel_bias_w[k, 0], accel_bias_w[k, 1], accel_bias_w[k, 2] = biases[3], biases[4], biases[5]
+    unaided_s[k] = validity[0]
+    pos_std_w[k, 0], pos_std_w[k, 1], pos_std_w[k, 2] = validity[1], validity[1], validity[2]
     if inputs.shape[0] > 0:  # (its own array: a conditional use does not stop the pruning)
         inputs[k, 0], inputs[k, 1], inputs[k, 2] = out[9], out[10], out[11]
         inputs[k, 3], inputs[k, 4], inputs[k, 5] = out[12], out[13], out[14]
@@ -316,20 +324,24 @@ def offline_kernel(
     knot_b: NDArray[np.float64],
     run_stop: NDArray[np.int64],
     run_tilt: NDArray[np.float64],
-    pos: NDArray[np.float64],
-    vel: NDArray[np.float64],
-    euler: NDArray[np.float64],
-    gbias: NDArray[np.float64],
-    abias: NDArray[np.float64],
+    pos_w: NDArray[np.float64],
+    vel_w: NDArray[np.float64],
+    euler_rad: NDArray[np.float64],
+    gyro_bias_b: NDArray[np.float64],
+    accel_bias_w: NDArray[np.float64],
     inputs: NDArray[np.float64],
+    unaided_s: NDArray[np.float64],
+    pos_std_w: NDArray[np.float64],
 ) -> None:
-    """Pass B: gyro bias (trend knots, as np.interp; mu_0 without knots), then :func:`_sample` per sample.
+    """Pass B: gyro bias (trend knots, as np.interp; mu_0 without knots), then :func:`_sample` and the
+    validity step per sample.
 
     While stationary, roll and pitch are measured against the mean specific force of the whole
     stationary run (``run_tilt`` per run, runs ending at ``run_stop``).
     """
     o = offsets(buf)
-    on, ogs, oas = o[B_NAV], o[B_GS], o[B_AS]
+    on, ogs, oas, ovp, ovs = o[B_NAV], o[B_GS], o[B_AS], o[B_VP], o[B_VS]
+    zvc = switches(token)[3]
     m = knot_t.shape[0]
     j = 0  # knot interval
     r = 0  # stationary run
@@ -363,7 +375,25 @@ def offline_kernel(
             tilt_roll,
             tilt_pitch,
         )
-        _store(k, out, b0, b1, b2, _bias_states(token, buf, ogs, oas), pos, vel, euler, gbias, abias, inputs)
+        validity = validity_step(buf, ovp, buf, ovs, t, still and zvc)
+        biases = _bias_states(token, buf, ogs, oas)
+        _store(
+            k,
+            out,
+            b0,
+            b1,
+            b2,
+            biases,
+            validity,
+            pos_w,
+            vel_w,
+            euler_rad,
+            gyro_bias_b,
+            accel_bias_w,
+            inputs,
+            unaided_s,
+            pos_std_w,
+        )
 
 
 @kernel
@@ -374,16 +404,19 @@ def causal_kernel(
     gyro_b: NDArray[np.float64],
     accel_b: NDArray[np.float64],
     still_out: NDArray[np.bool_],
-    pos: NDArray[np.float64],
-    vel: NDArray[np.float64],
-    euler: NDArray[np.float64],
-    gbias: NDArray[np.float64],
-    abias: NDArray[np.float64],
+    pos_w: NDArray[np.float64],
+    vel_w: NDArray[np.float64],
+    euler_rad: NDArray[np.float64],
+    gyro_bias_b: NDArray[np.float64],
+    accel_bias_w: NDArray[np.float64],
     inputs: NDArray[np.float64],
+    unaided_s: NDArray[np.float64],
+    pos_std_w: NDArray[np.float64],
 ) -> None:
     """The causal pipeline over a chunk of samples; ``buf`` carries everything to the next chunk."""
     o = offsets(buf)
-    on, ogs, oas = o[B_NAV], o[B_GS], o[B_AS]
+    on, ogs, oas, ovp, ovs = o[B_NAV], o[B_GS], o[B_AS], o[B_VP], o[B_VS]
+    zvc = switches(token)[3]
     for k in range(t_s.shape[0]):
         res = _causal_sample(
             token,
@@ -399,6 +432,7 @@ def causal_kernel(
         )
         still_out[k] = res[0]
         out = res[1]
+        validity = validity_step(buf, ovp, buf, ovs, t_s[k], res[0] and zvc)
         _store(
             k,
             out,
@@ -406,12 +440,15 @@ def causal_kernel(
             buf[on + N_MU0 + 1],
             buf[on + N_MU0 + 2],
             _bias_states(token, buf, ogs, oas),
-            pos,
-            vel,
-            euler,
-            gbias,
-            abias,
+            validity,
+            pos_w,
+            vel_w,
+            euler_rad,
+            gyro_bias_b,
+            accel_bias_w,
             inputs,
+            unaided_s,
+            pos_std_w,
         )
 
 
@@ -440,9 +477,14 @@ def causal_one(
     o = offsets(buf)
     on = o[B_NAV]
     still, out = _causal_sample(token, buf, o, t, g0, g1, g2, f0, f1, f2)
-    tau, s0, s1, s2 = validity_step(buf, o[B_VP], buf, o[B_VS], t, still and switches(token)[3])
+    tau, std_h, std_v = validity_step(buf, o[B_VP], buf, o[B_VS], t, still and switches(token)[3])
     buf[on + N_OUT], buf[on + N_OUT + 1], buf[on + N_OUT + 2] = out[0], out[1], out[2]
     buf[on + N_OUT + 3], buf[on + N_OUT + 4], buf[on + N_OUT + 5] = out[3], out[4], out[5]
     buf[on + N_OUT + 6], buf[on + N_OUT + 7], buf[on + N_OUT + 8] = out[6], out[7], out[8]
-    buf[on + N_VOUT], buf[on + N_VOUT + 1], buf[on + N_VOUT + 2], buf[on + N_VOUT + 3] = tau, s0, s1, s2
+    buf[on + N_VOUT], buf[on + N_VOUT + 1], buf[on + N_VOUT + 2], buf[on + N_VOUT + 3] = (
+        tau,
+        std_h,
+        std_h,
+        std_v,
+    )
     return 1 if still else 0

@@ -46,9 +46,6 @@ from imunav.navbuffer import (
     N_MINLEN,
     N_MU0,
     NAV_SIZE,
-    O_VP,
-    O_VS,
-    S_ZVC,
     Blocks,
     method_token,
 )
@@ -132,12 +129,27 @@ class _Outputs:
     """The per-sample outputs of a pass (and, on request, the filters' inputs and bias states)."""
 
     def __init__(self, n: int, intermediates: bool) -> None:
-        self.pos, self.vel, self.euler, self.gbias, self.abias = (np.empty((n, 3)) for _ in range(5))
+        self.pos_w, self.vel_w, self.euler_rad, self.gyro_bias_b, self.accel_bias_w = (
+            np.empty((n, 3)) for _ in range(5)
+        )
         self.inputs = np.empty((n if intermediates else 0, 12))
         self.kept = intermediates
         self.still = np.empty(n, dtype=np.bool_)
-        self.unaided = np.empty(n)
-        self.pos_std = np.empty((n, 3))
+        self.unaided_s = np.empty(n)
+        self.pos_std_w = np.empty((n, 3))
+
+    def per_sample(self) -> tuple[FloatArray, ...]:
+        """The output arrays in the order the kernels take them (after their inputs)."""
+        return (
+            self.pos_w,
+            self.vel_w,
+            self.euler_rad,
+            self.gyro_bias_b,
+            self.accel_bias_w,
+            self.inputs,
+            self.unaided_s,
+            self.pos_std_w,
+        )
 
 
 def _literal_static_mean(run: object, cal_hi: int) -> FloatArray:
@@ -196,12 +208,7 @@ def _offline(
             knot_b,
             stops,
             tilts,
-            o.pos,
-            o.vel,
-            o.euler,
-            o.gbias,
-            o.abias,
-            o.inputs,
+            *o.per_sample(),
         )
         return o
 
@@ -210,9 +217,8 @@ def _offline(
         mu0_w = _literal_static_mean(lambda stop: run(stop, None, True), cal_hi)
     o = run(n, mu0_w)
     if offline_zvc and s.zvc.mode == "zupt":
-        detrend_kernel(t, still, o.vel, o.pos)  # pass C
+        detrend_kernel(t, still, o.vel_w, o.pos_w)  # pass C
     o.still = still
-    o.unaided, o.pos_std = _unaided(t, still & m.zvc, calib, s)
     return _trajectory(log, calib, m, s, o, False, {**extra, "zvc_mode": s.zvc.mode})
 
 
@@ -252,22 +258,9 @@ def causal_buffer(
         return token, buffer(None)
 
     def first_pass(stop: int) -> _Outputs:
-        o = _Outputs(stop, True)
-        causal_kernel(
-            token,
-            buffer(None),
-            log.t_s[:stop],
-            log.gyro_b_radps[:stop],
-            log.accel_b_mps2[:stop],
-            o.still,
-            o.pos,
-            o.vel,
-            o.euler,
-            o.gbias,
-            o.abias,
-            o.inputs,
+        return run_causal(
+            token, buffer(None), log.t_s[:stop], log.gyro_b_radps[:stop], log.accel_b_mps2[:stop], True
         )
-        return o
 
     return token, buffer(_literal_static_mean(first_pass, cal_hi))
 
@@ -282,11 +275,7 @@ def run_causal(
 ) -> _Outputs:
     """The causal kernel over one chunk, with ``buf`` carried on (in place)."""
     o = _Outputs(t_s.size, intermediates)
-    causal_kernel(
-        token, buf, t_s, gyro_b, accel_b, o.still, o.pos, o.vel, o.euler, o.gbias, o.abias, o.inputs
-    )
-    rested = o.still & bool((token.ndim - 1) & S_ZVC)  # rest updates only with ZVC
-    validity_kernel(buf, O_VP, buf, O_VS, t_s, rested, o.unaided, o.pos_std)
+    causal_kernel(token, buf, t_s, gyro_b, accel_b, o.still, *o.per_sample())
     return o
 
 
@@ -305,18 +294,18 @@ def _trajectory(
         accel_w = hand_over(o.inputs[:, 3:6] - o.inputs[:, 9:12])
     return Trajectory(
         t_s=log.t_s,
-        pos_w_m=hand_over(o.pos),
-        vel_w_mps=hand_over(o.vel),
-        euler_rad=hand_over(o.euler),
+        pos_w_m=hand_over(o.pos_w),
+        vel_w_mps=hand_over(o.vel_w),
+        euler_rad=hand_over(o.euler_rad),
         stationary=hand_over(o.still),
         method=m.name,
-        gyro_bias_b_radps=hand_over(o.gbias),
-        accel_bias_w_mps2=hand_over(o.abias) if m.kalman else None,
+        gyro_bias_b_radps=hand_over(o.gyro_bias_b),
+        accel_bias_w_mps2=hand_over(o.accel_bias_w) if m.kalman else None,
         compensated_rate_b_radps=rate,
         compensated_accel_w_mps2=accel_w,
-        pos_std_m=hand_over(o.pos_std),
-        unaided_s=hand_over(o.unaided),
-        valid=o.unaided <= s.validity.max_unaided_s,
+        pos_std_m=hand_over(o.pos_std_w),
+        unaided_s=hand_over(o.unaided_s),
+        valid=o.unaided_s <= s.validity.max_unaided_s,
         calibration=calib,
         meta={**log.meta, **extra, "method": m.name, "causal": causal, "aiding": _aiding(m)},
     )

@@ -9,6 +9,7 @@ or one handed over with :func:`hand_over`) is shared without a copy.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -110,7 +111,9 @@ def as_mask(name: str, value: ArrayLike, n: int) -> BoolArray:
 
 
 def _check_finite(name: str, arr: FloatArray) -> None:
-    if arr.size and not np.all(np.isfinite(arr)):
+    # one pass with no temporary: a NaN or inf anywhere makes the sum non-finite (inf - inf is NaN);
+    # a sum that overflows from finite values is told apart by the exact test
+    if arr.size and not math.isfinite(float(np.sum(arr))) and not np.all(np.isfinite(arr)):
         bad = np.argwhere(~np.isfinite(arr))[0]
         raise RecordError(
             f"{name} has a non-finite value ({float(arr[tuple(bad)])}) at index {tuple(int(i) for i in bad)}"

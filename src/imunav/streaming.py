@@ -410,9 +410,18 @@ class Navigator:
             raise RuntimeError("_run before calibration")  # internal: callers check calibrated
         o = pipeline.run_causal(self._token, self._state, t, gyro, accel)
         ok = np.ones(t.size, dtype=np.bool_)
-        valid = o.unaided <= self._max_unaided_s
+        valid = o.unaided_s <= self._max_unaided_s
         return NavChunk(
-            t, o.pos, o.vel, o.euler, o.still, ok, o.unaided, o.pos_std, valid, np.full(t.size, self._segment)
+            t,
+            o.pos_w,
+            o.vel_w,
+            o.euler_rad,
+            o.still,
+            ok,
+            o.unaided_s,
+            o.pos_std_w,
+            valid,
+            np.full(t.size, self._segment),
         )
 
     def _append(self, t: FloatArray, gyro: FloatArray, accel: FloatArray) -> None:

@@ -54,14 +54,15 @@ __all__ = [
     "validity_step",
 ]
 
-#: Parameters: VRW^2 (m^2/s^3), b_a^2 (m^2/s^4), g^2 ARW^2 (m^2/s^5), g^2 b_g^2 (m^2/s^6), the
-#: end of the static period (s: samples up to it count as rest, whatever the method).
-VP_VRW2, VP_BA2, VP_ARW2, VP_BG2, VP_T_STATIC = 0, 1, 2, 3, 4
+#: Parameters: the coefficients of tau^3..tau^6 in the budget (VRW^2/3, b_a^2/4, g^2 ARW^2/20,
+#: g^2 b_g^2/36) and the end of the static period (s: samples up to it count as rest, whatever
+#: the method).
+VP_C3, VP_C4, VP_C5, VP_C6, VP_T_STATIC = 0, 1, 2, 3, 4
 VALIDITY_PARAMS_SIZE = 5
 #: State: started, start of the unaided interval (s), its length at the last sample (s), the
-#: position variance carried from earlier intervals (3, m^2).
-VS_STARTED, VS_T0, VS_TAU, VS_VAR0 = 0, 1, 2, 3
-VALIDITY_STATE_SIZE = 6
+#: position variance carried from earlier intervals (horizontal, vertical; m^2).
+VS_STARTED, VS_T0, VS_TAU, VS_VAR0_H, VS_VAR0_V = 0, 1, 2, 3, 4
+VALIDITY_STATE_SIZE = 5
 
 
 @dataclass(frozen=True)
@@ -98,10 +99,10 @@ def validity_params(calib: Calibration, s: ValiditySettings) -> FloatArray:
     dt = (calib.stop_s - calib.start_s) / max(calib.n_samples - 1, 1)
     g2 = calib.gravity_mps2**2
     p = np.zeros(VALIDITY_PARAMS_SIZE)
-    p[VP_VRW2] = float(np.mean(calib.accel_var_b)) * dt
-    p[VP_BA2] = s.accel_bias_mps2**2
-    p[VP_ARW2] = g2 * float(np.mean(calib.gyro_var_b)) * dt
-    p[VP_BG2] = g2 * s.gyro_bias_radps**2
+    p[VP_C3] = float(np.mean(calib.accel_var_b)) * dt / 3.0  # VRW^2 = sigma_a^2 dt
+    p[VP_C4] = s.accel_bias_mps2**2 / 4.0
+    p[VP_C5] = g2 * float(np.mean(calib.gyro_var_b)) * dt / 20.0  # ARW^2 = sigma_g^2 dt
+    p[VP_C6] = g2 * s.gyro_bias_radps**2 / 36.0
     p[VP_T_STATIC] = calib.stop_s
     return p
 
@@ -114,41 +115,35 @@ def validity_state() -> FloatArray:
 @kernel(inline="always")
 def _growth(vp: NDArray[np.float64], ov: int, tau: float) -> tuple[float, float]:
     """(horizontal, vertical) position variance grown over an unaided interval of ``tau`` s."""
-    t3 = tau * tau * tau
-    t4 = t3 * tau
-    common = vp[ov + VP_VRW2] * t3 / 3.0 + vp[ov + VP_BA2] * t4 / 4.0
-    return common + vp[ov + VP_ARW2] * t4 * tau / 20.0 + vp[ov + VP_BG2] * t3 * t3 / 36.0, common
+    t2 = tau * tau
+    t3 = t2 * tau
+    vertical = vp[ov + VP_C3] * t3 + vp[ov + VP_C4] * t2 * t2
+    return vertical + (vp[ov + VP_C5] * t2 + vp[ov + VP_C6] * t3) * t3, vertical
 
 
 @kernel(inline="always")
 def validity_step(
     vp: NDArray[np.float64], ov: int, vs: NDArray[np.float64], os: int, t: float, rested: bool
-) -> tuple[float, float, float, float]:
-    """One sample: (unaided_s, pos_std_m per world axis) after a sample at ``t``.
+) -> tuple[float, float, float]:
+    """One sample: (unaided_s, horizontal and vertical pos_std_m) after a sample at ``t``.
 
     ``rested``: an accepted rest update at this sample (a sample of the static period counts as
     one). Parameters at ``vp[ov:]`` (``VP_*``), state at ``vs[os:]`` (``VS_*``), updated in place.
+    Both horizontal axes grow alike: one value serves x and y.
     """
     rested = rested or t <= vp[ov + VP_T_STATIC]
     if vs[os + VS_STARTED] == 0.0:
         vs[os + VS_STARTED] = 1.0
         vs[os + VS_T0] = t
-    tau_prev = vs[os + VS_TAU]
     if rested:  # the interval ends: its position variance stays, velocity and tilt are measured
-        h, v = _growth(vp, ov, tau_prev)
-        vs[os + VS_VAR0] += h
-        vs[os + VS_VAR0 + 1] += h
-        vs[os + VS_VAR0 + 2] += v
+        h, v = _growth(vp, ov, vs[os + VS_TAU])
+        vs[os + VS_VAR0_H] += h
+        vs[os + VS_VAR0_V] += v
         vs[os + VS_T0] = t
     tau = t - vs[os + VS_T0]
     vs[os + VS_TAU] = tau
     h, v = _growth(vp, ov, tau)
-    return (
-        tau,
-        math.sqrt(vs[os + VS_VAR0] + h),
-        math.sqrt(vs[os + VS_VAR0 + 1] + h),
-        math.sqrt(vs[os + VS_VAR0 + 2] + v),
-    )
+    return tau, math.sqrt(vs[os + VS_VAR0_H] + h), math.sqrt(vs[os + VS_VAR0_V] + v)
 
 
 @kernel
@@ -164,8 +159,8 @@ def validity_kernel(
 ) -> None:
     """:func:`validity_step` over ``t_s`` (state carried in ``vs``), into ``unaided_s`` and ``pos_std_m``."""
     for k in range(t_s.shape[0]):
-        tau, s0, s1, s2 = validity_step(vp, ov, vs, os, t_s[k], rested[k])
+        tau, std_h, std_v = validity_step(vp, ov, vs, os, t_s[k], rested[k])
         unaided_s[k] = tau
-        pos_std_m[k, 0] = s0
-        pos_std_m[k, 1] = s1
-        pos_std_m[k, 2] = s2
+        pos_std_m[k, 0] = std_h
+        pos_std_m[k, 1] = std_h
+        pos_std_m[k, 2] = std_v
