@@ -305,7 +305,7 @@ def _trajectory(
         compensated_accel_w_mps2=accel_w,
         pos_std_m=hand_over(o.pos_std_w),
         unaided_s=hand_over(o.unaided_s),
-        valid=o.unaided_s <= s.validity.max_unaided_s,
+        valid=s.validity.valid(o.unaided_s),
         calibration=calib,
         meta={**log.meta, **extra, "method": m.name, "causal": causal, "aiding": _aiding(m)},
     )
@@ -383,7 +383,7 @@ def _eskf(
         gyro_bias_b_radps=res.gyro_bias_b_radps,
         pos_std_m=res.pos_std_m,
         unaided_s=unaided,
-        valid=unaided <= s.validity.max_unaided_s,
+        valid=s.validity.valid(unaided),
         calibration=calib,
         meta={
             **log.meta,
@@ -454,12 +454,13 @@ def navigate(
     calibration : Calibration, optional
         A calibration made before (skips the static-period search).
 
-    A gap in the sample times (a step longer than ``settings.max_gap_periods`` median periods)
-    is never integrated across: the trajectory ends at the first one, with an
-    :class:`~imunav.errors.ImuNavWarning` (also in ``meta["warnings"]``).
     intermediates : bool
         Also return the body rate and world acceleration the filters integrated, less their
         bias states (``Trajectory.compensated_*``; the paper's Fig. 3-4).
+
+    A gap in the sample times after the static period (a step longer than
+    ``settings.max_gap_periods`` median periods) is never integrated across: the trajectory ends
+    at the first one, with an :class:`~imunav.errors.ImuNavWarning` (also in ``meta["warnings"]``).
     """
     s = settings or NavSettings()
     m = get_method(method)

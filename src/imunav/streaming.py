@@ -410,7 +410,7 @@ class Navigator:
             raise RuntimeError("_run before calibration")  # internal: callers check calibrated
         o = pipeline.run_causal(self._token, self._state, t, gyro, accel)
         ok = np.ones(t.size, dtype=np.bool_)
-        valid = o.unaided_s <= self._max_unaided_s
+        valid = self._settings.validity.valid(o.unaided_s)
         return NavChunk(
             t,
             o.pos_w,

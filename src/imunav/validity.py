@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from imunav._numba import kernel
-from imunav._types import FloatArray
+from imunav._types import BoolArray, FloatArray
 from imunav.errors import SettingsError
 from imunav.records import Calibration
 
@@ -86,6 +86,10 @@ class ValiditySettings:
     max_unaided_s: float = 5.0
     accel_bias_mps2: float = 0.01
     gyro_bias_radps: float = 3e-4
+
+    def valid(self, unaided_s: FloatArray) -> BoolArray:
+        """The ``valid`` flags of ``unaided_s``: at most ``max_unaided_s`` since a rest update."""
+        return np.asarray(unaided_s <= self.max_unaided_s)
 
     def __post_init__(self) -> None:
         for name in ("max_unaided_s", "accel_bias_mps2", "gyro_bias_radps"):
