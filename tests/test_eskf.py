@@ -109,7 +109,7 @@ def test_kernel_matches_numpy_oracle(
     np.testing.assert_allclose(out.state.cov[C_P], ref["P"][-1], rtol=1e-8, atol=1e-15)
     c = out.state.counters()
     got = [c[k] for k in ("rest_accepted", "rest_rejected", "rest_forced", "aux_rejected")]
-    got += [c["motion_gravity_accepted"], c["motion_gravity_rejected"]]
+    got += [c["motion_gravity_accepted"], c["motion_gravity_rejected"], c["still_rejected"]]
     np.testing.assert_array_equal(got, ref["counts"])
     # invariants: P symmetric positive semi-definite, unit quaternion
     P = out.state.cov[C_P]
@@ -242,7 +242,12 @@ def test_false_rest_in_motion_is_rejected_by_the_gate() -> None:
     assert gated.state.counters()["rest_rejected"] >= 3
     # the old ungated update (accept at once) zeroes the velocity mid-move
     ungated = eskf_filter(
-        log.t_s, log.gyro_b_radps, log.accel_b_mps2, fake, calib, replace(s, rest_force_after_s=0.0)
+        log.t_s,
+        log.gyro_b_radps,
+        log.accel_b_mps2,
+        fake,
+        calib,
+        replace(s, rest_force_after_s=0.0, still_test=False),
     )
     end = truth.pos_w_m[-1]
     err_gated = float(np.linalg.norm(gated.pos_w_m[-1] - end))
@@ -295,3 +300,24 @@ def test_rts_backward_matches_numpy() -> None:
     np.testing.assert_allclose(std, std_ref, rtol=1e-6, atol=1e-12)
     assert ks[0] == 0
     assert np.all(np.diff(ks[:m]) > 0)
+
+
+def test_steady_tilted_acceleration_is_not_taken_for_rest() -> None:
+    # issue 9: on a minimum-jerk move the detector (Alg. 1) flags the acceleration peaks as rest
+    # (jerk 0, |f| ~ g); the velocity gate alone accepts one at 0.2 m/s because 6 s of
+    # integration grew the velocity std to 0.06 m/s. The stillness test (rate = bias, specific
+    # force = gravity through the current attitude, covariance-gated) rejects it. Seed 0 of the
+    # acceptance harness: 33.8 % of the path without the test, 0.9 % with it.
+    from imunav import NavSettings
+    from imunav.report.acceptance import FLIGHT_CHECKS, simulate_case
+
+    check = FLIGHT_CHECKS["quad-minjerk"]
+    log, truth = simulate_case(check, 0)
+    base = NavSettings()
+    with_test = check.score(imunav.navigate(log, "eskf", base), truth)
+    without = check.score(
+        imunav.navigate(log, "eskf", replace(base, eskf=replace(base.eskf, still_test=False))), truth
+    )
+    assert without > 10.0, without  # the failure this test guards against
+    # target median 0.7 %, p90 2 % of path (issue 9); the noise floor of this draw is ~0.8 %
+    assert with_test < 2.0, with_test

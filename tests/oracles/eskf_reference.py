@@ -52,7 +52,7 @@ class ReferenceEskf:
     hold: np.ndarray | None = None
     counts: dict[str, int] = field(
         default_factory=lambda: dict.fromkeys(
-            ("accepted", "rejected", "forced", "aux_rejected", "grav_ok", "grav_no"), 0
+            ("accepted", "rejected", "forced", "aux_rejected", "grav_ok", "grav_no", "still_rejected"), 0
         )
     )
 
@@ -164,20 +164,27 @@ class ReferenceEskf:
         f_mean = np.mean([b[2] for b in self.block], axis=0)
         status = 0
         if n > 0 and n_rest == n and block_t > 0:
-            force = self.rejected_s >= s.rest_force_after_s
-            ok, nis = self.update(self._h(3), -self.v, s.zupt_std_mps**2, gate_rest, force)
+            r_rate = s.gyro_noise_radps_per_sqrt_hz**2 / block_t + s.zero_rate_floor_radps**2
+            r_grav = s.accel_noise_mps2_per_sqrt_hz**2 / block_t + s.gravity_floor_mps2**2
+            still = True
+            if s.still_test:  # NIS of the zero-rate and gravity updates, not applied (gate -1)
+                nis_rate = self.update(self._h(9), g_mean - self.bg, r_rate, -1.0, False)[1]
+                nis_grav = self.gravity_update(f_mean, r_grav + s.still_floor_mps2**2, -1.0, False)[1]
+                still = nis_rate <= gate_rest and nis_grav <= gate_rest
+            force = still and self.rejected_s >= s.rest_force_after_s
+            if still:
+                ok, nis = self.update(self._h(3), -self.v, s.zupt_std_mps**2, gate_rest, force)
+            else:
+                ok, nis = False, np.inf
+                self.counts["still_rejected"] += 1
             if ok:
                 status = 3 if nis > gate_rest else 1
                 self.counts["forced" if status == 3 else "accepted"] += 1
                 self.rejected_s = 0.0
-                if s.zero_rate:
-                    r = s.gyro_noise_radps_per_sqrt_hz**2 / block_t + s.zero_rate_floor_radps**2
-                    if not self.update(self._h(9), g_mean - self.bg, r, gate_aux, force)[0]:
-                        self.counts["aux_rejected"] += 1
-                if s.rest_gravity:
-                    r = s.accel_noise_mps2_per_sqrt_hz**2 / block_t + s.gravity_floor_mps2**2
-                    if not self.gravity_update(f_mean, r, gate_aux, force)[0]:
-                        self.counts["aux_rejected"] += 1
+                if s.zero_rate and not self.update(self._h(9), g_mean - self.bg, r_rate, gate_aux, force)[0]:
+                    self.counts["aux_rejected"] += 1
+                if s.rest_gravity and not self.gravity_update(f_mean, r_grav, gate_aux, force)[0]:
+                    self.counts["aux_rejected"] += 1
                 if s.position_hold:
                     if self.hold is not None:
                         ok2 = self.update(
@@ -244,5 +251,6 @@ def eskf_reference(
         out["P"][k] = ref.P
     out["counts"] = np.array(
         [ref.counts[k] for k in ("accepted", "rejected", "forced", "aux_rejected", "grav_ok", "grav_no")]
+        + [ref.counts["still_rejected"]]
     )
     return out

@@ -44,7 +44,7 @@ from imunav.records import GroundTruth, ImuLog, Trajectory
 from imunav.report.evaluation import plot_errors
 from imunav.settings import NavSettings
 
-METHODS: tuple[str, ...] = ("raw", "lpf", "kf", "kf-zvc")
+METHODS: tuple[str, ...] = ("raw", "lpf", "kf", "kf-zvc", "eskf")
 
 #: End-point errors published by the Gait-Tracking authors (xioTechnologies/Gait-Tracking README), m.
 XIO_PUBLISHED_M: dict[str, float] = {"short_walk": 0.082, "long_walk": 0.421}

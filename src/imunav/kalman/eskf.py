@@ -11,7 +11,9 @@ Updates (all 3-D, chi-square gated on the normalised innovation squared NIS = y^
 the quantile of chi2 with 3 degrees of freedom at the given probability; 0.999 -> 16.27):
 
 * at a rest candidate (every sample of a covariance block flagged by the caller's detector):
-  zero velocity (the gate that rejects a false rest); then zero angular rate (block-mean gyro
+  first the stillness test (zero-rate and gravity NIS, not applied, within the rest gate: a
+  steady tilted acceleration fools Alg. 1, not this); then zero velocity (gated); then zero
+  angular rate (block-mean gyro
   = bias), gravity direction (block-mean specific force = rot_wb^T g + ba: roll, pitch and,
   once the body has yawed or tilted, the horizontal accelerometer bias) and optional position
   hold. The rest updates use block means over the covariance period.
@@ -48,6 +50,7 @@ from imunav.kalman.eskf_kernels import (
     N_REST_ACCEPTED,
     N_REST_FORCED,
     N_REST_REJECTED,
+    N_STILL_REJECTED,
     NOM_SIZE,
     P_ACCEL_PSD,
     P_ACCEL_REJECT,
@@ -63,9 +66,11 @@ from imunav.kalman.eskf_kernels import (
     P_GYRO_PSD,
     P_GYRO_RW_PSD,
     P_HOLD_VAR,
+    P_STILL_FLOOR_VAR,
     P_USE_HOLD,
     P_USE_MOTION_GRAVITY,
     P_USE_REST_GRAVITY,
+    P_USE_STILL_TEST,
     P_USE_ZERO_RATE,
     P_ZERO_RATE_FLOOR_VAR,
     P_ZUPT_VAR,
@@ -103,23 +108,25 @@ class EskfSettings:
         White-noise densities (Kalibr ``*_noise_density``); std per sample = density * sqrt(fs).
     gyro_bias_rw_radps_per_sqrt_s, accel_bias_rw_mps2_per_sqrt_s : float
         Bias random-walk densities (Kalibr ``*_random_walk``).
-    accel_bias_std_mps2 : float
-        Prior std of the accelerometer bias left after levelling (it hides in the levelled tilt).
-    zupt_std_mps : float
-        Std of the zero-velocity measurement.
+    accel_bias_std_mps2, zupt_std_mps : float
+        Prior std of the accelerometer bias left after levelling (it hides in the levelled
+        tilt); std of the zero-velocity measurement.
     zero_rate_floor_radps, gravity_floor_mps2 : float
         Added (in quadrature) to the block-mean noise of the zero-rate / rest-gravity updates.
     gravity_motion_std_mps2 : float
         Std of the gravity measurement in motion.
-    position_hold : bool
+    position_hold : bool, position_hold_std_m : float
         Hold the position of a rest run (from its first accepted block) while it lasts.
-    position_hold_std_m : float
     gate_probability : float
         Chi-square probability of the zero-velocity gate (3 dof) that accepts a rest candidate.
     aux_gate_probability, motion_gate_probability : float
         Same for the other rest updates and for gravity aiding in motion.
     rest_force_after_s : float
-        A candidate run rejected continuously this long is accepted ungated (``inf``: never).
+        A candidate run rejected this long is accepted without the velocity gate (``inf``: never);
+        never one that fails the stillness test.
+    still_test : bool, still_floor_mps2 : float
+        Test a candidate's rate and specific force against the state first (False: the velocity
+        gate alone decides); the floor is added in quadrature to that test's specific-force noise.
     cov_period_s : float
         Covariance epoch period (0: every sample); the updates run at the epochs.
     zero_rate, rest_gravity, motion_gravity : bool
@@ -127,9 +134,8 @@ class EskfSettings:
     accel_rejection_mps2 : float
         Gravity aiding in motion only when | |f| - g | is at most this.
     gravity_mps2 : float or None
-        Gravity magnitude the filter uses; None: that of the static segment's mean specific force
-        (the calibration's), which hides the accelerometer bias along gravity in g. A known local
-        value lets the filter estimate that bias too once the body has tilted.
+        Gravity magnitude the filter uses; None: the static segment's (which hides the bias
+        along gravity in g; a known local value makes it observable once the body has tilted).
     """
 
     gyro_noise_radps_per_sqrt_hz: float = 2e-4
@@ -153,6 +159,8 @@ class EskfSettings:
     motion_gravity: bool = True
     accel_rejection_mps2: float = 0.1
     gravity_mps2: float | None = None
+    still_test: bool = True
+    still_floor_mps2: float = 0.0
 
     def __post_init__(self) -> None:
         for name in (
@@ -173,6 +181,7 @@ class EskfSettings:
             "gravity_floor_mps2",
             "cov_period_s",
             "accel_rejection_mps2",
+            "still_floor_mps2",
         ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
@@ -260,6 +269,8 @@ def params_array(settings: EskfSettings, gravity_mps2: float) -> FloatArray:
     p[P_USE_REST_GRAVITY] = float(settings.rest_gravity)
     p[P_USE_HOLD] = float(settings.position_hold)
     p[P_USE_MOTION_GRAVITY] = float(settings.motion_gravity)
+    p[P_USE_STILL_TEST] = float(settings.still_test)
+    p[P_STILL_FLOOR_VAR] = settings.still_floor_mps2**2
     return p
 
 
@@ -280,6 +291,7 @@ class EskfState(NamedTuple):
             "rest_accepted": N_REST_ACCEPTED,
             "rest_rejected": N_REST_REJECTED,
             "rest_forced": N_REST_FORCED,
+            "still_rejected": N_STILL_REJECTED,
             "aux_rejected": N_AUX_REJECTED,
             "motion_gravity_accepted": N_GRAV_ACCEPTED,
             "motion_gravity_rejected": N_GRAV_REJECTED,
@@ -287,31 +299,28 @@ class EskfState(NamedTuple):
         return {key: int(self.nom[i]) for key, i in names.items()}
 
 
-#: Prior std of the quantities fixed by convention at the start (position, velocity at rest,
-#: yaw = 0); tiny instead of 0 so the smoother's predicted covariances stay invertible.
+#: Prior std of what is fixed by convention at the start (position, velocity, yaw): not 0, so
+#: the smoother's predicted covariances stay invertible.
 _TINY_STD = 1e-6
 
 
 def initial_state(calib: Calibration, settings: EskfSettings) -> EskfState:
     """State before the first sample: at the origin, at rest, levelled attitude, gyro bias mu_0.
 
-    P0 (diagonal): position, velocity and yaw tiny; roll/pitch from the accelerometer bias prior
-    and the static mean's noise, ((ba_std^2 + mean(accel_var)/n) / g^2); gyro bias var/n per
-    axis; accelerometer bias ba_std^2. The rest updates on the static segment then correlate
-    tilt and accelerometer bias.
+    P0 (diagonal): position, velocity and yaw tiny; roll/pitch (ba_std^2 + mean(accel_var)/n) / g^2;
+    gyro bias var/n per axis; accelerometer bias ba_std^2. The rest updates on the static segment
+    then correlate tilt and accelerometer bias.
     """
     nom = np.zeros(NOM_SIZE)
     nom[N_QUAT : N_QUAT + 4] = euler_to_quat_wxyz(calib.euler0_rad)
     nom[N_BG : N_BG + 3] = calib.gyro_bias_b_radps
     cov = np.zeros((COV_LAYERS, ERR_SIZE, ERR_SIZE))
     cov[C_PHI] = np.eye(ERR_SIZE)
-    tilt_var = (settings.accel_bias_std_mps2**2 + float(np.mean(calib.accel_var_b)) / calib.n_samples) / (
-        gravity_of(calib, settings) ** 2
-    )
+    g = gravity_of(calib, settings)
+    tilt_var = (settings.accel_bias_std_mps2**2 + float(np.mean(calib.accel_var_b)) / calib.n_samples) / g**2
     diag = np.empty(ERR_SIZE)
-    diag[X_POS : X_POS + 3] = _TINY_STD**2
-    diag[X_VEL : X_VEL + 3] = _TINY_STD**2
-    diag[X_ATT : X_ATT + 3] = (tilt_var, tilt_var, _TINY_STD**2)
+    diag[X_POS : X_ATT + 3] = _TINY_STD**2  # position, velocity, yaw
+    diag[X_ATT : X_ATT + 2] = tilt_var
     diag[X_BG : X_BG + 3] = np.maximum(calib.gyro_var_b / calib.n_samples, _TINY_STD**2)
     diag[X_BA : X_BA + 3] = max(settings.accel_bias_std_mps2**2, _TINY_STD**2)
     cov[C_P] = np.diag(diag)
@@ -321,9 +330,9 @@ def initial_state(calib: Calibration, settings: EskfSettings) -> EskfState:
 class EskfOutput(NamedTuple):
     """Per-sample filter output, each (n, 3) unless said: world frame, SI.
 
-    ``euler_rad`` (roll, pitch, yaw) of rot_wb = Rz Ry Rx; ``pos_std_m`` / ``vel_std_mps`` per
-    axis from the covariance of the last epoch; ``rest_flag`` (n,) int8: 0 not a candidate, 1
-    accepted, 2 rejected, 3 forced, 4 candidate not yet decided; ``state`` the final state.
+    ``euler_rad`` (roll, pitch, yaw) of rot_wb = Rz Ry Rx; ``pos_std_m`` / ``vel_std_mps`` per axis
+    from the last epoch's covariance; ``rest_flag`` (n,) int8: 0 not a candidate, 1 accepted, 2
+    rejected, 3 forced, 4 not yet decided; ``state`` the final state.
     """
 
     pos_w_m: FloatArray

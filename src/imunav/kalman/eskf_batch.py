@@ -41,6 +41,7 @@ from imunav.kalman.eskf_kernels import (
     N_REST_STATUS,
     N_SAMPLES,
     N_STARTED,
+    N_STILL_REJECTED,
     N_VEL,
     P_ACCEL_PSD,
     P_ACCEL_REJECT,
@@ -53,9 +54,11 @@ from imunav.kalman.eskf_kernels import (
     P_GRAVITY,
     P_GYRO_PSD,
     P_HOLD_VAR,
+    P_STILL_FLOOR_VAR,
     P_USE_HOLD,
     P_USE_MOTION_GRAVITY,
     P_USE_REST_GRAVITY,
+    P_USE_STILL_TEST,
     P_USE_ZERO_RATE,
     P_ZERO_RATE_FLOOR_VAR,
     P_ZUPT_VAR,
@@ -86,12 +89,15 @@ def eskf_epoch_updates(
 ) -> int:
     """The updates of one covariance epoch from the block (the samples since the last epoch).
 
-    A block whose samples are all rest candidates is a rest candidate: the zero-velocity update
-    is gated (chi-square on the velocity innovation with the predicted covariance). Accepted:
+    A block whose samples are all rest candidates is a rest candidate. It must first pass the
+    stillness test (the zero-rate and gravity NIS, not applied, within the rest gate); then the
+    zero-velocity update is gated (chi-square on the velocity innovation with the predicted
+    covariance). Accepted:
     zero-rate (block-mean gyro = bias), gravity direction (block-mean specific force) and, when
     enabled, position hold follow, each gated by the auxiliary gate. Rejected: counted; a
     candidate run rejected continuously for ``rest_force_after_s`` is then accepted ungated
-    (forced), as PX4 EKF2 resets after a fusion timeout. A block with no candidate sample may
+    (forced: the velocity gate only; a block that fails the stillness test is never forced), as
+    PX4 EKF2 resets after a fusion timeout. A block with no candidate sample may
     use gravity aiding in motion when | |f| - g | is within the acceleration rejection limit and
     the innovation passes the motion gate. Returns the REST_* code of the block; resets the block.
     """
@@ -104,8 +110,26 @@ def eskf_epoch_updates(
     mgx, mgy, mgz = nom[N_BLOCK_GYRO] * inv_n, nom[N_BLOCK_GYRO + 1] * inv_n, nom[N_BLOCK_GYRO + 2] * inv_n
     mfx, mfy, mfz = nom[N_BLOCK_ACCEL] * inv_n, nom[N_BLOCK_ACCEL + 1] * inv_n, nom[N_BLOCK_ACCEL + 2] * inv_n
     if n > 0.0 and n_rest == n and block_t > 0.0:
-        force = nom[N_REJECTED_S] >= params[P_FORCE_AFTER_S]
-        ok, nis = eskf_update_zero_velocity(nom, cov, params[P_ZUPT_VAR], params[P_GATE_REST], force)
+        r_rate = params[P_GYRO_PSD] / block_t + params[P_ZERO_RATE_FLOOR_VAR]
+        r_grav = params[P_ACCEL_PSD] / block_t + params[P_GRAV_FLOOR_VAR]
+        still = True
+        if params[P_USE_STILL_TEST] > 0.0:
+            # the body is still only if its rate is the bias and its specific force is gravity
+            # seen through the current attitude: a steady tilted acceleration (|f| = g, no jerk)
+            # fails the second test. Gate -1: NIS only, nothing applied.
+            _ok, nis_rate = eskf_update_zero_rate(nom, cov, mgx, mgy, mgz, r_rate, -1.0, False)
+            _ok, nis_grav = eskf_update_gravity(
+                nom, cov, mfx, mfy, mfz, g, r_grav + params[P_STILL_FLOOR_VAR], -1.0, False
+            )
+            still = nis_rate <= params[P_GATE_REST] and nis_grav <= params[P_GATE_REST]
+        # forcing overrules the velocity gate only (the filter underestimated its drift), never
+        # a candidate whose rate or specific force contradicts rest
+        force = still and nom[N_REJECTED_S] >= params[P_FORCE_AFTER_S]
+        if still:
+            ok, nis = eskf_update_zero_velocity(nom, cov, params[P_ZUPT_VAR], params[P_GATE_REST], force)
+        else:
+            ok, nis = False, math.inf
+            nom[N_STILL_REJECTED] += 1.0
         nom[N_LAST_NIS] = nis
         if ok:
             if nis > params[P_GATE_REST]:
@@ -117,13 +141,11 @@ def eskf_epoch_updates(
             nom[N_REJECTED_S] = 0.0
             gate = params[P_GATE_AUX]
             if params[P_USE_ZERO_RATE] > 0.0:
-                r = params[P_GYRO_PSD] / block_t + params[P_ZERO_RATE_FLOOR_VAR]
-                ok2, _nis = eskf_update_zero_rate(nom, cov, mgx, mgy, mgz, r, gate, force)
+                ok2, _nis = eskf_update_zero_rate(nom, cov, mgx, mgy, mgz, r_rate, gate, force)
                 if not ok2:
                     nom[N_AUX_REJECTED] += 1.0
             if params[P_USE_REST_GRAVITY] > 0.0:
-                r = params[P_ACCEL_PSD] / block_t + params[P_GRAV_FLOOR_VAR]
-                ok2, _nis = eskf_update_gravity(nom, cov, mfx, mfy, mfz, g, r, gate, force)
+                ok2, _nis = eskf_update_gravity(nom, cov, mfx, mfy, mfz, g, r_grav, gate, force)
                 if not ok2:
                     nom[N_AUX_REJECTED] += 1.0
             if params[P_USE_HOLD] > 0.0:

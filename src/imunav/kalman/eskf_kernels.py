@@ -57,7 +57,8 @@ N_AUX_REJECTED = 40  # zero-rate / rest-gravity / position-hold updates rejected
 N_LAST_NIS = 41  # NIS of the last zero-velocity candidate
 N_SAMPLES = 42  # samples processed (global index of the next sample)
 N_QSUM = 43  # (15,) accumulated diagonal noise since the last epoch
-NOM_SIZE = 58
+N_STILL_REJECTED = 58  # rest candidates whose rate or specific force contradicts rest
+NOM_SIZE = 59
 
 # --- covariance layers
 C_P, C_PHI, C_H, C_PHT, C_W = 0, 1, 2, 3, 4
@@ -72,7 +73,9 @@ P_GATE_REST, P_GATE_AUX, P_GATE_MOTION = 11, 12, 13  # chi-square quantiles, 3 d
 P_ACCEL_REJECT = 14  # | |f| - g | limit for gravity aiding in motion, m/s^2
 P_FORCE_AFTER_S = 15  # accept a candidate run rejected continuously this long
 P_USE_ZERO_RATE, P_USE_REST_GRAVITY, P_USE_HOLD, P_USE_MOTION_GRAVITY = 16, 17, 18, 19
-PARAM_SIZE = 20
+P_USE_STILL_TEST = 20  # test a candidate's rate and specific force against the state first
+P_STILL_FLOOR_VAR = 21  # floor of the specific-force test, (m/s^2)^2
+PARAM_SIZE = 22
 
 # --- rest flags per sample
 REST_NONE, REST_ACCEPTED, REST_REJECTED, REST_FORCED, REST_PENDING = 0, 1, 2, 3, 4
