@@ -58,7 +58,7 @@ def main() -> None:
     rows_a = [np.array(row) for row in a[head : head + m]]
     per = []
     for _ in range(7):
-        nav = Navigator()
+        nav = Navigator("kf-zvc")
         nav.update_many(t[:head], g[:head], a[:head])
         update = nav.update
         t0 = time.perf_counter()

@@ -192,10 +192,10 @@ def filterpy_rate(n: int = 20_000) -> float | None:
 
 
 def peak_memory_ratio(log: ImuLog) -> float:
-    navigate(log)
+    navigate(log, "kf-zvc")
     tracemalloc.start()
     tracemalloc.reset_peak()
-    traj = navigate(log)
+    traj = navigate(log, "kf-zvc")
     _cur, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     del traj
@@ -205,12 +205,12 @@ def peak_memory_ratio(log: ImuLog) -> float:
 
 def streaming(log: ImuLog, chunk: int, repeat: int) -> float:
     t, g, a = log.t_s, log.gyro_b_radps, log.accel_b_mps2
-    nav = Navigator()
+    nav = Navigator("kf-zvc")
     nav.update_many(t[:12_000], g[:12_000], a[:12_000])  # calibrated
     n = t.size - 12_000
 
     def run() -> None:
-        nv = Navigator()
+        nv = Navigator("kf-zvc")
         nv.update_many(t[:12_000], g[:12_000], a[:12_000])
         t_run = time.perf_counter()
         for lo in range(12_000, t.size, chunk):
@@ -230,7 +230,7 @@ def per_sample(log: ImuLog, n: int = 200_000, repeat: int = 3) -> float:
     ts = t[12_000 : 12_000 + n].tolist()
     rates = []
     for _ in range(repeat):
-        nav = Navigator()
+        nav = Navigator("kf-zvc")
         nav.update_many(t[:12_000], g[:12_000], a[:12_000])
         update = nav.update
         t0 = time.perf_counter()
@@ -324,7 +324,7 @@ def files_step() -> None:
         )
         for name, path in (("EuRoC csv", csv_path), ("ROS 2 bag", bag_path)):
             t_read = median_time(lambda p=path: read(p), 3)  # type: ignore[misc]
-            t_all = median_time(lambda p=path: navigate(read(p)), 3)  # type: ignore[misc]
+            t_all = median_time(lambda p=path: navigate(read(p), "kf-zvc"), 3)  # type: ignore[misc]
             ok = "OK" if t_all < 2.0 else "over the 2 s target"
             print(f"  {name:10s} read {t_read:6.2f} s   read+navigate {t_all:6.2f} s   ({ok})")
 
@@ -335,8 +335,8 @@ def main() -> None:
     args = parser.parse_args()
     print(f"machine: {machine()}")
     small = rest_motion_log(50_000, seed=1)
-    navigate(small)
-    navigate(small, causal=True)  # compile / load the numba cache
+    navigate(small, "kf-zvc")
+    navigate(small, "kf-zvc", causal=True)  # compile / load the numba cache
     ref = reference_rate()
     fp = filterpy_rate()
     staged_n = 20_000
@@ -357,8 +357,8 @@ def main() -> None:
         print(f"\nn = {n:.0e} samples ({(log.t_s.nbytes + 6 * 8 * n) / 1e6:.0f} MB input)")
         for name, sec in stages(log, repeat).items():
             print(f"  {name:36s} {rate(n, sec)}")
-        t_nav = median_time(lambda lg=log: navigate(lg), repeat)  # type: ignore[misc]
-        t_causal = median_time(lambda lg=log: navigate(lg, causal=True), repeat)  # type: ignore[misc]
+        t_nav = median_time(lambda lg=log: navigate(lg, "kf-zvc"), repeat)  # type: ignore[misc]
+        t_causal = median_time(lambda lg=log: navigate(lg, "kf-zvc", causal=True), repeat)  # type: ignore[misc]
         nav_rate = n / t_nav
         vs_fp = f", x{nav_rate / (fp / 6):,.0f} vs filterpy (6 filters)" if fp else ""
         print(

@@ -170,7 +170,10 @@ def test_sweep_rows_equal_direct_runs(
     inputs = [str(root / "campaign/day0/imu00.csv"), str(root / "px4/flight1.tlog")]
     sets = ["--set", "stationary.window_s=0.2,0.3", "--set", "accel_kf.k=1,100"]
     out = tmp_path / "sweep"
-    assert main(["batch", *inputs, "-o", str(out), "--scheduler", scheduler, *sets]) == 0
+    # the paper's method: the swept accelerometer-filter settings are its own
+    assert (
+        main(["batch", *inputs, "-o", str(out), "--scheduler", scheduler, "--method", "kf-zvc", *sets]) == 0
+    )
     rows = _table(out)
     assert len(rows) == 2 * 2 * 2
     assert list(rows[0])[-2:] == ["stationary.window_s", "accel_kf.r_factor"]

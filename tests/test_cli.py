@@ -44,7 +44,7 @@ def assert_one_line_error(proc: subprocess.CompletedProcess[str], *expected: str
 def test_help_is_complete() -> None:
     top = run("--help")
     assert top.returncode == 0
-    for cmd in ("run", "methods", "simulate", "evaluate", "reproduce", "demo"):
+    for cmd in ("run", "methods", "simulate", "evaluate", "compare", "reproduce", "demo"):
         assert cmd in top.stdout
         sub = run(cmd, "--help")
         assert sub.returncode == 0, sub.stderr
@@ -60,14 +60,16 @@ def test_run_writes_trajectory_summary_and_figures(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stderr
     for word in ("samples", "static", "gyro bias", "final pos", "distance", "stationary"):
         assert word in proc.stdout
+    assert "preset     quad (chosen from the log: no gait" in proc.stdout  # no --preset: chosen, said
     tum = np.loadtxt(tmp_path / "t.tum")
     assert tum.shape[1] == 8
     np.testing.assert_allclose(np.linalg.norm(tum[:, 4:], axis=1), 1.0, atol=1e-9)  # qx qy qz qw
     summary = json.loads((tmp_path / "s.json").read_text())
     assert summary["samples"] == 1851
-    assert summary["method"] == "kf-zvc"
+    assert summary["method"] == "eskf"  # the default ("auto") for a log that is not a walk
     assert len(list((tmp_path / "fig").glob("*.png"))) == 5
-    csv = run("run", SAMPLE, "-o", tmp_path / "t.csv", "--method", "raw")
+    csv = run("run", SAMPLE, "-o", tmp_path / "t.csv", "--method", "raw", "--preset", "quad")
+    assert "preset " not in csv.stdout  # forced: nothing to say
     assert csv.returncode == 0
     head = (tmp_path / "t.csv").read_text().splitlines()[0]
     assert head == (
@@ -299,3 +301,21 @@ def test_gyro_spike_is_repaired_and_said(tmp_path: Path) -> None:
     assert "repaired 1 spike(s) in the gyro" in proc.stderr
     assert "line 1002" in proc.stderr
     assert np.isfinite(np.loadtxt(tmp_path / "t.tum")).all()
+
+
+def test_run_prints_plausibility_warnings_in_the_summary(tmp_path: Path) -> None:
+    import imunav
+    from imunav.records import ImuLog
+    from imunav.sim import write_simulation
+
+    log, truth = imunav.simulate("quad-translation", seed=1)
+    scaled = ImuLog(log.t_s, log.gyro_b_radps, 1.05 * log.accel_b_mps2, log.meta)  # |g| ~ 10.25 m/s^2
+    write_simulation(scaled, truth, tmp_path)
+    proc = run("run", tmp_path / "imu0.csv", "--summary", tmp_path / "s.json")
+    assert proc.returncode == 0, proc.stderr
+    assert "imunav: warning:" in proc.stderr
+    assert "gravity measured in the static period is 10.2" in proc.stderr
+    printed = [ln for ln in proc.stdout.splitlines() if ln.startswith("warning ")]
+    assert len(printed) == 1
+    assert "gravity measured" in printed[0]
+    assert any("gravity measured" in w for w in json.loads((tmp_path / "s.json").read_text())["warnings"])

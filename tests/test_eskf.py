@@ -72,6 +72,8 @@ def _random_log(seed: int, n: int, motion: float, p_switch: float) -> tuple:
     motion_gravity=st.booleans(),
     zero_rate=st.booleans(),
     force_after_s=st.sampled_from([0.0, 0.2, np.inf]),
+    still_test=st.booleans(),
+    gyro_scale_std=st.sampled_from([0.0, 0.01]),
 )
 def test_kernel_matches_numpy_oracle(
     seed: int,
@@ -83,9 +85,13 @@ def test_kernel_matches_numpy_oracle(
     motion_gravity: bool,
     zero_rate: bool,
     force_after_s: float,
+    still_test: bool,
+    gyro_scale_std: float,
 ) -> None:
     calib, t, gyro, accel, rest = _random_log(seed, n, motion, p_switch)
     s = EskfSettings(
+        still_test=still_test,
+        gyro_scale_std=gyro_scale_std,
         cov_period_s=cov_period_s,
         position_hold=hold,
         motion_gravity=motion_gravity,

@@ -142,6 +142,11 @@ def test_constant_velocity_error_gives_drift_v_times_h(
     ramp = (t - t[0])[:, None] * v_err
     assert rep.pos_rmse_m[0] == pytest.approx(float(np.sqrt(np.mean(ramp[:, 0] ** 2))), rel=1e-12)
     assert rep.ate_m == pytest.approx(0.05 * (t[-1] - t[0]) / math.sqrt(3), rel=1e-3)
+    # the error a fixed time after the start (issues 9 and 10: +10 s, +30 s): v * h; None beyond
+    assert rep.error_after(10.0) == pytest.approx(0.5, abs=1e-9)
+    assert rep.error_after(30.0) == pytest.approx(1.5, abs=1e-9)
+    assert rep.error_after(61.0) is None
+    assert rep.as_dict()["error_after_m"] == {"10": rep.error_after(10.0), "30": rep.error_after(30.0)}
 
 
 def test_constant_acceleration_error_gives_half_a_h_squared_with_velocity_reinit(base: Base) -> None:

@@ -46,10 +46,13 @@ LAYERS: tuple[tuple[str, frozenset[str]], ...] = (
                 "methods",
                 "presets",
                 "streaming",
+                "navstate",
+                "eskf_stream",
                 "gaps",
                 "quality",
                 "noise",
                 "validity",
+                "plausibility",
             }
         ),
     ),
@@ -58,7 +61,7 @@ LAYERS: tuple[tuple[str, frozenset[str]], ...] = (
     ("evaluation", frozenset({"evaluate"})),
     ("public API", frozenset({"imunav"})),
     ("report+apps", frozenset({"report", "apps", "warmup"})),
-    ("cli", frozenset({"cli", "cli_checks", "cli_fleet"})),
+    ("cli", frozenset({"cli", "cli_checks", "cli_fleet", "cli_compare"})),
 )
 
 #: Modules ``import imunav`` must not load: heavy or optional, imported inside the functions that

@@ -77,7 +77,7 @@ def _live_in_thread(port: int, tmp_path: Path, duration_s: float) -> tuple[threa
 
 def _compare_with_causal_run(live_tum: Path, tlog: Path) -> float:
     got = read_truth(live_tum)
-    ref = navigate(read(tlog), causal=True)
+    ref = navigate(read(tlog), "kf-zvc", causal=True)
     assert len(got) == len(ref)  # every pose, from the start of the static period on
     np.testing.assert_array_equal(got.t_s, ref.t_s)
     return float(np.max(np.abs(got.pos_w_m - ref.pos_w_m)))

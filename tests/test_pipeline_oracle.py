@@ -135,8 +135,8 @@ def test_navigator_equals_the_causal_oracle(method: str, mode: str) -> None:
 
 def test_chunks_equal_one_call_bit_for_bit() -> None:
     log = rest_motion_log(40_000, seed=2, jitter=0.2)
-    whole = navigate(log, causal=True)
-    nav = Navigator()
+    whole = navigate(log, "kf-zvc", causal=True)
+    nav = Navigator("kf-zvc")
     out = _stream(nav, log, 3)
     n_uncal = int((~out.calibrated).sum())
     back = nav.backfill()
@@ -149,7 +149,7 @@ def test_chunks_equal_one_call_bit_for_bit() -> None:
 def test_intermediates_are_what_the_filters_integrated() -> None:
     """Fig. 3-4's signals come from the run itself: zero gyro rate at rest once the bias is learnt."""
     log = _log("500Hz")
-    traj = navigate(log, intermediates=True)
+    traj = navigate(log, "kf-zvc", intermediates=True)
     assert traj.compensated_rate_b_radps is not None
     assert traj.compensated_accel_w_mps2 is not None
     rest = traj.stationary
@@ -157,7 +157,7 @@ def test_intermediates_are_what_the_filters_integrated() -> None:
     assert np.abs(traj.compensated_rate_b_radps[rest].mean(axis=0)).max() < 1e-3
     moving_rms = np.sqrt(np.mean(traj.compensated_rate_b_radps[~rest] ** 2))
     assert moving_rms > 0.05
-    assert navigate(log).compensated_rate_b_radps is None
+    assert navigate(log, "kf-zvc").compensated_rate_b_radps is None
 
 
 @pytest.mark.parametrize(

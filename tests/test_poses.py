@@ -57,12 +57,12 @@ def test_correction_removes_the_roll_error_a_bias_leaves() -> None:
     """With a 0.04 m/s^2 y bias the levelled roll is off by b / g = 0.23 deg; poses fix it."""
     log, truth = simulate("roll", errors=ONLY_BIAS, seed=2, roll_deg=45.0, hold_s=3.0)
     assert truth.euler_rad is not None
-    traj = navigate(log)
+    traj = navigate(log, "kf-zvc")
     err = abs(np.degrees(traj.euler_rad[-1, 0] - truth.euler_rad[-1, 0]))
     assert err < 0.05  # without the correction: ~0.2 deg
     from imunav.settings import NavSettings
     from imunav.zvc import ZvcSettings
 
-    plain = navigate(log, settings=NavSettings(zvc=ZvcSettings(pose_accel_bias=False)))
+    plain = navigate(log, "kf-zvc", NavSettings(zvc=ZvcSettings(pose_accel_bias=False)))
     err_plain = abs(np.degrees(plain.euler_rad[-1, 0] - truth.euler_rad[-1, 0]))
     assert err_plain > 3 * err

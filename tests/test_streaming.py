@@ -18,7 +18,7 @@ def _concat(chunks: list[NavChunk]) -> NavChunk:
 
 
 @pytest.mark.parametrize("jitter", [0.0, 0.2])
-@pytest.mark.parametrize("method", ["kf-zvc", "kf"])
+@pytest.mark.parametrize("method", ["kf-zvc", "kf", "eskf"])
 def test_chunks_equal_batch_causal(jitter: float, method: str) -> None:
     log = rest_motion_log(60_000, seed=4, jitter=jitter)
     ref = navigate(log, method, causal=True)
@@ -48,10 +48,11 @@ def test_chunks_equal_batch_causal(jitter: float, method: str) -> None:
     assert out.pos_w_m[-1].any()
 
 
-def test_per_sample_updates_equal_batch_causal() -> None:
+@pytest.mark.parametrize("method", ["kf-zvc", "eskf"])
+def test_per_sample_updates_equal_batch_causal(method: str) -> None:
     log = rest_motion_log(16_000, seed=5)
-    ref = navigate(log, causal=True)
-    nav = Navigator()
+    ref = navigate(log, method, causal=True)
+    nav = Navigator(method)
     states = [
         nav.update(t, w, f) for t, w, f in zip(log.t_s, log.gyro_b_radps, log.accel_b_mps2, strict=True)
     ]
@@ -73,7 +74,7 @@ def test_per_sample_updates_equal_batch_causal() -> None:
 
 def test_memory_stays_bounded_after_calibration() -> None:
     log = rest_motion_log(30_000, seed=6)
-    nav = Navigator()
+    nav = Navigator("kf-zvc")
     nav.update_many(log.t_s[:15_000], log.gyro_b_radps[:15_000], log.accel_b_mps2[:15_000])
     assert nav.calibrated
     size = nav._state.size  # type: ignore[union-attr]
@@ -84,7 +85,7 @@ def test_memory_stays_bounded_after_calibration() -> None:
 
 def test_long_rest_calibrates_at_the_maximum_duration() -> None:
     log = rest_motion_log(14_000, seed=7, rest_s=20.0)  # at rest for 14 s
-    nav = Navigator()
+    nav = Navigator("kf-zvc")
     for k in range(12_000):
         state = nav.update(log.t_s[k], log.gyro_b_radps[k], log.accel_b_mps2[k])
     assert state.calibrated
@@ -95,7 +96,7 @@ def test_long_rest_calibrates_at_the_maximum_duration() -> None:
 
 def test_bad_input_is_rejected() -> None:
     log = rest_motion_log(12_000, seed=8)
-    nav = Navigator()
+    nav = Navigator("kf-zvc")
     nav.update_many(log.t_s[:11_000], log.gyro_b_radps[:11_000], log.accel_b_mps2[:11_000])
     with pytest.raises(RecordError, match="increasing"):
         nav.update(log.t_s[100], log.gyro_b_radps[0], log.accel_b_mps2[0])
@@ -110,9 +111,9 @@ def test_bad_input_is_rejected() -> None:
 def test_rejected_samples_leave_no_trace() -> None:
     """After rejected updates the navigator gives exactly what it gives without them."""
     log = rest_motion_log(12_000, seed=8)
-    ref = Navigator()
+    ref = Navigator("kf-zvc")
     ref.update_many(log.t_s, log.gyro_b_radps, log.accel_b_mps2)
-    nav = Navigator()
+    nav = Navigator("kf-zvc")
     nav.update_many(log.t_s[:11_000], log.gyro_b_radps[:11_000], log.accel_b_mps2[:11_000])
     for bad in (
         lambda: nav.update(log.t_s[100], log.gyro_b_radps[0], log.accel_b_mps2[0]),
@@ -123,7 +124,7 @@ def test_rejected_samples_leave_no_trace() -> None:
         with pytest.raises(RecordError):
             bad()
     a = nav.update_many(log.t_s[11_000:], log.gyro_b_radps[11_000:], log.accel_b_mps2[11_000:])
-    b = Navigator()
+    b = Navigator("kf-zvc")
     b.update_many(log.t_s[:11_000], log.gyro_b_radps[:11_000], log.accel_b_mps2[:11_000])
     want = b.update_many(log.t_s[11_000:], log.gyro_b_radps[11_000:], log.accel_b_mps2[11_000:])
     for f in FIELDS:
@@ -138,7 +139,7 @@ def test_update_checks_shapes_before_and_after_calibration(gyro: object) -> None
     """A (2,) gyro made the kernel read the 8 bytes after it; a (4,) one was cut to (3,)."""
     log = rest_motion_log(12_000, seed=8)
     for n in (10, 11_000):  # while calibrating, and after
-        nav = Navigator()
+        nav = Navigator("kf-zvc")
         nav.update_many(log.t_s[:n], log.gyro_b_radps[:n], log.accel_b_mps2[:n])
         with pytest.raises(RecordError, match="gyro_b_radps"):
             nav.update(log.t_s[n], gyro, log.accel_b_mps2[n])  # type: ignore[arg-type]
@@ -149,7 +150,7 @@ def test_update_checks_shapes_before_and_after_calibration(gyro: object) -> None
 def test_update_takes_any_layout_of_three_numbers() -> None:
     """Strided, read-only, big-endian, float32 and list inputs give the numbers of plain arrays."""
     log = rest_motion_log(12_000, seed=8)
-    navs = [Navigator() for _ in range(6)]
+    navs = [Navigator("kf-zvc") for _ in range(6)]
     for nav in navs:
         nav.update_many(log.t_s[:11_000], log.gyro_b_radps[:11_000], log.accel_b_mps2[:11_000])
     wide = np.zeros((log.t_s.size, 9))
@@ -180,14 +181,15 @@ def test_update_takes_any_layout_of_three_numbers() -> None:
 def test_nan_while_calibrating_is_refused_at_once() -> None:
     """A NaN before calibration was reported ~59 samples later, and then every update raised."""
     log = rest_motion_log(12_000, seed=8)
-    nav = Navigator()
+    nav = Navigator("kf-zvc")
     nav.update_many(log.t_s[:50], log.gyro_b_radps[:50], log.accel_b_mps2[:50])
     with pytest.raises(RecordError, match="non-finite"):
         nav.update(log.t_s[50], np.array([np.nan, 0.0, 0.0]), log.accel_b_mps2[50])
     out = nav.update_many(log.t_s[50:], log.gyro_b_radps[50:], log.accel_b_mps2[50:])
     assert out.calibrated[-1]
     np.testing.assert_array_equal(
-        out.pos_w_m[-1], Navigator().update_many(log.t_s, log.gyro_b_radps, log.accel_b_mps2).pos_w_m[-1]
+        out.pos_w_m[-1],
+        Navigator("kf-zvc").update_many(log.t_s, log.gyro_b_radps, log.accel_b_mps2).pos_w_m[-1],
     )
 
 
@@ -195,6 +197,6 @@ def test_motion_at_the_start_raises_calibration_error() -> None:
     log = rest_motion_log(4_000, seed=9, rest_s=0.0)
     g = np.array(log.gyro_b_radps)
     g += np.random.default_rng(0).normal(0.0, 0.2, g.shape)  # shaking: not quiet
-    nav = Navigator()
+    nav = Navigator("kf-zvc")
     with pytest.raises(CalibrationError):
         nav.update_many(log.t_s, g, log.accel_b_mps2)

@@ -124,7 +124,10 @@ def test_navigate_ends_at_a_gap_with_a_warning() -> None:
 def test_navigate_gap_threshold_is_a_setting() -> None:
     log = _log_with_gap(0.006)  # a step of 7 periods at 1 kHz
     with warnings.catch_warnings():
-        warnings.simplefilter("error", ImuNavWarning)
+        # only a gap warning fails here: the synthetic log is physically inconsistent (its body turns,
+        # its accelerometer keeps reading gravity on z), so the plausibility check rightly flags the
+        # ~8 m/s^2 accelerometer bias the rest poses need to explain it
+        warnings.filterwarnings("error", message=r".*(gap of|gap\(s\))", category=ImuNavWarning)
         assert len(navigate(log, settings=NavSettings(max_gap_periods=10.0))) == len(log)
     with pytest.warns(ImuNavWarning, match="gap"):
         assert len(navigate(log)) == 15_000

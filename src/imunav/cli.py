@@ -13,12 +13,17 @@ from typing import Any, TextIO
 from imunav import __version__
 from imunav.cli_checks import (
     StaticArg,
+    add_preset_option,
+    add_truth_options,
     check_outputs,
     navigate_across_gaps,
     parse_static,
     positive_float,
     positive_int,
+    preset_settings,
+    print_preset_note,
 )
+from imunav.cli_compare import add_compare_parser
 from imunav.cli_fleet import add_batch_parser, add_live_parser
 from imunav.errors import ImuNavError, ImuNavWarning, SettingsError
 from imunav.gaps import MAX_GAP_PERIODS
@@ -82,12 +87,13 @@ def _read(args: argparse.Namespace, path: str | Path | None = None) -> Any:
 
 
 def _navigate(args: argparse.Namespace, log: Any, method: str, **kw: Any) -> tuple[Any, Any, list[Any]]:
-    """Navigate ``log`` without integrating across a gap: (trajectory, the log navigated, segments)."""
+    """Navigate ``log`` without integrating across a gap: (trajectory, the log navigated, segments).
+
+    The settings are ``kw["settings"]``, else those of the preset (:func:`_preset`)."""
     from imunav.pipeline import navigate
-    from imunav.settings import NavSettings
 
     static = _static_s(args.static, log)
-    kw["settings"] = replace(kw.get("settings") or NavSettings(), max_gap_periods=args.max_gap)
+    kw["settings"] = replace(kw.get("settings") or preset_settings(args, log), max_gap_periods=args.max_gap)
     return navigate_across_gaps(
         log,
         lambda part: navigate(part, method, static=static, **kw),
@@ -98,7 +104,6 @@ def _navigate(args: argparse.Namespace, log: Any, method: str, **kw: Any) -> tup
 
 def _cmd_run(args: argparse.Namespace, out: TextIO) -> int:
     from imunav.apps.summary import format_summary, run_summary
-    from imunav.presets import get_preset
 
     check_outputs(
         {"the input": args.input},
@@ -111,7 +116,6 @@ def _cmd_run(args: argparse.Namespace, out: TextIO) -> int:
         args,
         whole,
         args.method,
-        settings=get_preset(args.preset),
         causal=args.causal,
         intermediates=bool(args.plot),
     )
@@ -120,6 +124,7 @@ def _cmd_run(args: argparse.Namespace, out: TextIO) -> int:
     summary["navigated_span_s"] = [float(traj.t_s[0]), float(traj.t_s[-1])]
     summary["segments"] = [seg.as_dict() for seg in segments]
     print(format_summary(summary), file=out)
+    print_preset_note(args, out)
     print(_navigated_line(whole, traj, segments), file=out)
     if args.output:
         from imunav.writers import write
@@ -154,6 +159,7 @@ def _navigated_line(whole: Any, traj: Any, segments: list[Any]) -> str:
 def _cmd_methods(_args: argparse.Namespace, out: TextIO) -> int:
     for m in METHODS.values():
         print(f"{m.name:8s} {m.description}", file=out)
+    print(f"{DEFAULT_METHOD:8s} the default: eskf, or kf-zvc with the foot preset", file=out)
     return 0
 
 
@@ -269,6 +275,7 @@ def _cmd_evaluate(args: argparse.Namespace, out: TextIO) -> int:
         log = _read(args)
         names = list(METHODS) if args.method == "all" else [args.method]
         trajs = [_navigate(args, log, name)[0] for name in names]
+        print_preset_note(args, out)
     for traj in trajs:
         report = evaluate(traj, truth, alignment=args.alignment)
         print(evaluation_markdown(report), file=out)
@@ -324,8 +331,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--method",
         default=DEFAULT_METHOD,
-        choices=tuple(METHODS),
-        help=f"navigation method (default {DEFAULT_METHOD}); see 'imunav methods'",
+        choices=(DEFAULT_METHOD, *METHODS),
+        help=f"navigation method (default {DEFAULT_METHOD}: eskf, or kf-zvc with the foot preset); "
+        "see 'imunav methods'",
     )
     p.add_argument("--plot", metavar="DIR", help="write PNG figures into DIR")
     p.add_argument("--summary", metavar="JSON", help="write the run summary as JSON")
@@ -339,12 +347,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--causal", action="store_true", help="use past samples only (what the streaming navigator computes)"
     )
-    p.add_argument(
-        "--preset",
-        default="quad",
-        choices=("quad", "foot"),
-        help="settings for the kind of motion: quad (the paper's, default) or foot (foot-mounted IMU)",
-    )
+    add_preset_option(p)
     _add_input_options(p)
     p.set_defaults(func=_cmd_run)
 
@@ -407,24 +410,20 @@ def build_parser() -> argparse.ArgumentParser:
         "--suite", metavar="DATA_DIR", help="run the real-data suite over DATA_DIR (../shared/data)"
     )
     p.add_argument(
-        "--alignment",
-        default="origin-yaw",
-        choices=("origin-yaw", "se3", "none"),
-        help="how truth is aligned to ours (default origin-yaw: initial position and yaw)",
+        "--method",
+        default=DEFAULT_METHOD,
+        choices=(DEFAULT_METHOD, *METHODS, "all"),
+        help=f"for an IMU log: method(s) to run (default {DEFAULT_METHOD}: the preset's)",
     )
-    p.add_argument(
-        "--method", default=DEFAULT_METHOD, choices=(*METHODS, "all"), help="for an IMU log: method(s) to run"
-    )
-    p.add_argument(
-        "--static",
-        type=_parse_static,
-        metavar="START:END",
-        help="for an IMU log: static period, s (+START:+END from the log start)",
-    )
+    add_truth_options(p)
     _add_gap_option(p)
+    add_preset_option(p)
     p.add_argument("-o", "--output", metavar="DIR", help="write error plots (or the suite's table) into DIR")
     _add_input_options(p)
     p.set_defaults(func=_cmd_evaluate)
+    add_compare_parser(
+        sub, options=(_add_gap_option, add_preset_option, _add_input_options), read=_read, navigate=_navigate
+    )
 
     p = sub.add_parser(
         "reproduce",

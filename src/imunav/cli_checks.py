@@ -13,7 +13,7 @@ import os
 import warnings
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, TextIO
 
 from imunav.errors import CalibrationError, ImuNavWarning, SettingsError
 from imunav.gaps import MAX_GAP_PERIODS, find_gaps, segment_bounds
@@ -247,3 +247,51 @@ def navigate_across_gaps(
     warnings.warn(message, ImuNavWarning, stacklevel=2)
     seg_log = log.slice(*chosen).with_meta(warnings=[*log.meta.get("warnings", []), message])
     return traj, seg_log, segments
+
+
+def add_preset_option(p: argparse.ArgumentParser) -> None:
+    """``--preset`` (no default: :func:`preset_settings` chooses from the log)."""
+    from imunav.presets import PRESETS
+
+    p.add_argument(
+        "--preset",
+        choices=tuple(PRESETS),
+        help="settings for the kind of motion: quad (the paper's) or foot (foot-mounted IMU); "
+        "default: foot when the log shows a gait (heel strikes at a walking cadence, short stances), "
+        "else quad",
+    )
+
+
+def preset_settings(args: argparse.Namespace, log: Any) -> Any:
+    """The settings of ``--preset``, or of the preset the log's motion suggests (chosen once per
+    command; ``args.preset_note`` then says which and why, for the command to print)."""
+    from imunav.presets import choose_preset, get_preset
+
+    if getattr(args, "preset", None) is None:
+        name, why = choose_preset(log)
+        args.preset = name
+        args.preset_note = f"preset     {name} (chosen from the log: {why}; --preset forces one)"
+    return get_preset(args.preset)
+
+
+def print_preset_note(args: argparse.Namespace, out: TextIO) -> None:
+    """The line saying which preset :func:`preset_settings` chose and why (none when forced)."""
+    note = getattr(args, "preset_note", None)
+    if note:
+        print(note, file=out)
+
+
+def add_truth_options(p: argparse.ArgumentParser) -> None:
+    """``--alignment`` and the static period of an IMU log navigated against truth (evaluate, compare)."""
+    p.add_argument(
+        "--alignment",
+        default="origin-yaw",
+        choices=("origin-yaw", "se3", "none"),
+        help="how truth is aligned to ours (default origin-yaw: initial position and yaw)",
+    )
+    p.add_argument(
+        "--static",
+        type=parse_static,
+        metavar="START:END",
+        help="for an IMU log: static period, s in the log's clock (+START:+END from the log start)",
+    )

@@ -6,7 +6,7 @@ import argparse
 import sys
 from typing import Any, TextIO
 
-from imunav.methods import DEFAULT_METHOD, METHODS
+from imunav.methods import DEFAULT_METHOD, METHODS, PAPER_METHOD
 
 # ---- batch (issue 12) -------------------------------------------------------------------------
 
@@ -51,7 +51,10 @@ def add_batch_parser(sub: Any) -> None:
     p.add_argument("inputs", nargs="+", metavar="INPUT", help="log files, folders or globs")
     p.add_argument("-o", "--output", required=True, metavar="OUT", help="output folder")
     p.add_argument(
-        "--method", default=DEFAULT_METHOD, choices=tuple(METHODS), help=f"default {DEFAULT_METHOD}"
+        "--method",
+        default=DEFAULT_METHOD,
+        choices=(DEFAULT_METHOD, *METHODS),
+        help=f"default {DEFAULT_METHOD} (eskf; kf-zvc with the foot preset)",
     )
     p.add_argument("--preset", default="quad", choices=("quad", "foot"), help="settings preset (quad)")
     p.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes (default 2)")
@@ -111,7 +114,12 @@ def add_live_parser(sub: Any) -> None:
     p.add_argument("--mavlink", required=True, metavar="udpin:HOST:PORT", help="where to listen")
     p.add_argument("-o", "--output", help="append the poses to this TUM file")
     p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds (default: Ctrl-C)")
-    p.add_argument("--method", default=DEFAULT_METHOD, choices=("kf-zvc", "kf"), help="streaming method")
+    p.add_argument(
+        "--method",
+        default=PAPER_METHOD,
+        choices=("kf-zvc", "kf", "eskf"),
+        help=f"streaming method (default {PAPER_METHOD}: 2 us per sample; eskf: tens of us)",
+    )
     p.add_argument("--preset", default="quad", choices=("quad", "foot"), help="settings preset (quad)")
     p.add_argument("--imu-id", type=int, help="which IMU (default: the first one heard)")
     p.add_argument("--tlog", metavar="PATH", help="save the packets received as a MAVLink tlog")

@@ -9,15 +9,16 @@ or not at all. Pure numpy over ``t_s`` and :class:`~imunav.records.ImuLog`, no p
 
 from __future__ import annotations
 
+import warnings
 from itertools import pairwise
 from typing import Final
 
 import numpy as np
 
-from imunav.errors import SettingsError
+from imunav.errors import ImuNavWarning, SettingsError
 from imunav.records import FloatArray, ImuLog
 
-__all__ = ["MAX_GAP_PERIODS", "Gap", "find_gaps", "segment_bounds", "split_at_gaps"]
+__all__ = ["MAX_GAP_PERIODS", "Gap", "end_at_gap", "find_gaps", "segment_bounds", "split_at_gaps"]
 
 #: A step longer than this many median sample periods is a gap: jitter of a USB/serial logger
 #: stays under ~2 periods, a dropped sample or two under 3; five is "a few periods" missing.
@@ -79,3 +80,25 @@ def split_at_gaps(log: ImuLog, max_gap_periods: float = MAX_GAP_PERIODS) -> list
         )
         for i, (a, b) in enumerate(bounds)
     ]
+
+
+def end_at_gap(log: ImuLog, cal_hi: int, max_gap_periods: float) -> ImuLog:
+    """The log up to its first gap after the static period (:func:`imunav.gaps.find_gaps`), announced.
+
+    A gap inside the static period is harmless (the body was checked at rest on both sides of it);
+    after it, nothing is known of the motion across a gap, so the trajectory ends there.
+    """
+    gaps = [(k, dt) for k, dt in find_gaps(log.t_s, max_gap_periods) if k >= cal_hi]
+    if not gaps:
+        return log
+    k, dt = gaps[0]
+    t_gap = float(log.t_s[k - 1])
+    message = (
+        f"{log.meta.get('source', 'the log')}: gap of {dt:.4g} s after t={t_gap:.6f} s "
+        f"({len(gaps)} gap(s) longer than {max_gap_periods:g} sample periods): the trajectory ends there, "
+        "IMU-only navigation does not integrate across a gap (imunav.gaps.split_at_gaps gives the segments)"
+    )
+    warnings.warn(message, ImuNavWarning, stacklevel=3)
+    return log.slice(0, k).with_meta(
+        warnings=[*log.meta.get("warnings", []), message], ended_at_gap_s=t_gap, gaps_after=len(gaps)
+    )

@@ -7,12 +7,17 @@ raw        calibrated strapdown integration (exact rotation increments), no filt
 lpf        the paper's low-pass baseline: Butterworth on gyro and accel, then as raw
 kf         the paper's per-axis Kalman filters, no stationary compensation (predict only)
 kf-zvc     the full paper method: filters + stationary detection (Alg. 1) + ZVC (Alg. 2)
-           + offline linear detrending (default)
+           + offline linear detrending (the paper's; the foot preset's default)
 eskf       beyond the paper: a 15-state error-state Kalman filter; the rest candidates of Alg. 1
-           are accepted only when the filter's own prediction agrees (chi-squared gate), then
+           are accepted only when the body is still by the filter's own state (rate = bias,
+           specific force = gravity) and its velocity prediction agrees (chi-squared gates), then
            zero-velocity, zero-rate and gravity-direction updates; gravity aiding in motion with
-           acceleration rejection; RTS-smoothed offline (imunav.kalman.eskf)
+           acceleration rejection; RTS-smoothed offline (imunav.kalman.eskf) (the default)
 =========  =========================================================================
+
+``auto`` (:data:`DEFAULT_METHOD`) is the settings' ``default_method``: ``eskf``, except for the
+``foot`` preset (``kf-zvc``: the error-state filter's stillness test rejects the stances of a
+foot shaken by its heel strikes). ``kf-zvc`` stays the paper's method, reproducible exactly.
 """
 
 from __future__ import annotations
@@ -56,7 +61,15 @@ METHODS: dict[str, Method] = {
     )
 }
 
-DEFAULT_METHOD = "kf-zvc"
+#: What ``navigate()``, the ``Navigator`` and the CLI run when no method is named.
+DEFAULT_METHOD = "auto"
+#: The method of the paper (Lasmadi et al. 2017), what ``imunav reproduce`` runs.
+PAPER_METHOD = "kf-zvc"
+
+
+def resolve_method(name: str, default_method: str) -> str:
+    """``name``, or ``default_method`` (the settings') for ``"auto"``."""
+    return default_method if name == DEFAULT_METHOD else name
 
 
 def get_method(name: str) -> Method:

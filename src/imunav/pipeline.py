@@ -28,6 +28,7 @@ stationary run so far; the gyro bias is mu_0; no detrending.
 from __future__ import annotations
 
 import warnings
+from dataclasses import replace
 
 import numpy as np
 
@@ -35,9 +36,9 @@ from imunav._types import BoolArray, FloatArray
 from imunav.bias import bias_knots, correct_accel_bias
 from imunav.calibrate import calibrate
 from imunav.errors import ImuNavWarning
-from imunav.gaps import find_gaps
+from imunav.gaps import end_at_gap
 from imunav.kalman import accel_params, gyro_params, initial_accel_state, initial_gyro_state
-from imunav.methods import DEFAULT_METHOD, Method, get_method
+from imunav.methods import DEFAULT_METHOD, Method, get_method, resolve_method
 from imunav.navbuffer import (
     N_CALHI,
     N_DB_TH,
@@ -50,6 +51,7 @@ from imunav.navbuffer import (
     method_token,
 )
 from imunav.navloop import causal_kernel, offline_kernel
+from imunav.plausibility import plausibility_warnings
 from imunav.records import Calibration, ImuLog, Trajectory, hand_over
 from imunav.settings import NavSettings
 from imunav.stationary import (
@@ -354,16 +356,21 @@ def rest_candidates(log: ImuLog, calib: Calibration, s: NavSettings, cal_hi: int
 
 
 def _eskf(
-    log: ImuLog, calib: Calibration, m: Method, s: NavSettings, cal_hi: int, causal: bool
+    log: ImuLog, calib: Calibration, m: Method, s: NavSettings, cal_hi: int, causal: bool, intermediates: bool
 ) -> Trajectory:
-    """The error-state filter on the detector's rest candidates (RTS-smoothed offline)."""
-    from imunav.kalman.eskf import EskfOutput, eskf_filter, eskf_smooth, settings_from_calibration
+    """The error-state filter on the detector's rest candidates (RTS-smoothed offline).
+
+    ``intermediates``: the body rate and world acceleration less the filter's bias estimates
+    (rate - bg; rot_wb (f - ba) - g), as the paper filters give theirs."""
+    from imunav.frames import specific_force_to_world_accel
+    from imunav.kalman.eskf import EskfOutput, eskf_filter, eskf_smooth, gravity_of, settings_from_calibration
     from imunav.kalman.eskf_kernels import REST_ACCEPTED, REST_FORCED, REST_REJECTED
 
     es = s.eskf if s.eskf_noise == "given" else settings_from_calibration(calib, s.eskf)
     candidates = rest_candidates(log, calib, s, cal_hi, causal)
     args = (log.t_s, log.gyro_b_radps, log.accel_b_mps2, candidates, calib, es)
     res = eskf_filter(*args) if causal else eskf_smooth(*args)
+    es_g = gravity_of(calib, es)
     flags = res.rest_flag if isinstance(res, EskfOutput) else res.filtered.rest_flag
     accepted = (flags == REST_ACCEPTED) | (flags == REST_FORCED)
     counts = {
@@ -381,6 +388,12 @@ def _eskf(
         stationary=accepted,
         method=m.name,
         gyro_bias_b_radps=res.gyro_bias_b_radps,
+        compensated_rate_b_radps=log.gyro_b_radps - res.gyro_bias_b_radps if intermediates else None,
+        compensated_accel_w_mps2=(
+            specific_force_to_world_accel(res.euler_rad, log.accel_b_mps2 - res.accel_bias_b_mps2, es_g)
+            if intermediates
+            else None
+        ),
         pos_std_m=res.pos_std_m,
         unaided_s=unaided,
         valid=s.validity.valid(unaided),
@@ -391,30 +404,9 @@ def _eskf(
             "causal": causal,
             "aiding": _aiding(m),
             "rest_samples": counts,
+            "final_accel_bias_b_mps2": res.accel_bias_b_mps2[-1].tolist(),  # checked by plausibility
             "smoother": "filter only (causal)" if causal else "RTS smoother over the error-state filter",
         },
-    )
-
-
-def _end_at_gap(log: ImuLog, cal_hi: int, max_gap_periods: float) -> ImuLog:
-    """The log up to its first gap after the static period (:func:`imunav.gaps.find_gaps`), announced.
-
-    A gap inside the static period is harmless (the body was checked at rest on both sides of it);
-    after it, nothing is known of the motion across a gap, so the trajectory ends there.
-    """
-    gaps = [(k, dt) for k, dt in find_gaps(log.t_s, max_gap_periods) if k >= cal_hi]
-    if not gaps:
-        return log
-    k, dt = gaps[0]
-    t_gap = float(log.t_s[k - 1])
-    message = (
-        f"{log.meta.get('source', 'the log')}: gap of {dt:.4g} s after t={t_gap:.6f} s "
-        f"({len(gaps)} gap(s) longer than {max_gap_periods:g} sample periods): the trajectory ends there, "
-        "IMU-only navigation does not integrate across a gap (imunav.gaps.split_at_gaps gives the segments)"
-    )
-    warnings.warn(message, ImuNavWarning, stacklevel=3)
-    return log.slice(0, k).with_meta(
-        warnings=[*log.meta.get("warnings", []), message], ended_at_gap_s=t_gap, gaps_after=len(gaps)
     )
 
 
@@ -442,8 +434,9 @@ def navigate(
     Parameters
     ----------
     log : ImuLog
-    method : {"raw", "lpf", "kf", "kf-zvc", "eskf"}
-        See :mod:`imunav.methods`.
+    method : {"auto", "raw", "lpf", "kf", "kf-zvc", "eskf"}
+        See :mod:`imunav.methods`; ``"auto"``: ``settings.default_method`` (eskf; the foot
+        preset's: kf-zvc).
     settings : NavSettings, optional
     static : (start_s, stop_s), optional
         The static period to calibrate from; found automatically at the start when omitted.
@@ -461,16 +454,31 @@ def navigate(
     A gap in the sample times after the static period (a step longer than
     ``settings.max_gap_periods`` median periods) is never integrated across: the trajectory ends
     at the first one, with an :class:`~imunav.errors.ImuNavWarning` (also in ``meta["warnings"]``).
+    So is each finding of :func:`imunav.plausibility.plausibility_warnings` (``settings.plausibility``).
     """
     s = settings or NavSettings()
-    m = get_method(method)
+    m = get_method(resolve_method(method, s.default_method))
     calib = calibration or calibrate(log, static, s.static)
+    whole = log
     log, cal_hi = _trim_to_static(log, calib)
-    log = _end_at_gap(log, cal_hi, s.max_gap_periods)
+    log = end_at_gap(log, cal_hi, s.max_gap_periods)
     if m.eskf:
-        return _eskf(log, calib, m, s, cal_hi, causal)
-    if not causal:
-        return _offline(log, calib, m, s, cal_hi, intermediates)
-    token, buf = causal_buffer(log, calib, m, s, cal_hi)
-    o = run_causal(token, buf, log.t_s, log.gyro_b_radps, log.accel_b_mps2, intermediates)
-    return _trajectory(log, calib, m, s, o, True, {"zvc_mode": s.zvc.mode})
+        traj = _eskf(log, calib, m, s, cal_hi, causal, intermediates)
+    elif not causal:
+        traj = _offline(log, calib, m, s, cal_hi, intermediates)
+    else:
+        token, buf = causal_buffer(log, calib, m, s, cal_hi)
+        o = run_causal(token, buf, log.t_s, log.gyro_b_radps, log.accel_b_mps2, intermediates)
+        traj = _trajectory(log, calib, m, s, o, True, {"zvc_mode": s.zvc.mode})
+    return _checked(whole, traj, calib, s)
+
+
+def _checked(log: ImuLog, traj: Trajectory, calib: Calibration, s: NavSettings) -> Trajectory:
+    """``traj`` with its plausibility warnings (:mod:`imunav.plausibility`) announced and in its meta."""
+    source = log.meta.get("source", "the log")
+    found = [f"{source}: {m}" for m in plausibility_warnings(log, traj, s.plausibility, calibration=calib)]
+    for message in found:
+        warnings.warn(message, ImuNavWarning, stacklevel=3)
+    if not found:
+        return traj
+    return replace(traj, meta={**traj.meta, "warnings": [*traj.meta.get("warnings", []), *found]})

@@ -6,14 +6,19 @@ samples at 100 Hz). ``foot`` is for a foot-mounted IMU, at rest only during each
 accelerometer bias from poses (stances are short and shaken by the impacts; on the short walk it
 estimated an implausible 0.35 m/s^2). Chosen on the x-io Gait-Tracking walks (``../shared/data``):
 loop closure 0.93 m / 0.86 m (short / long walk) against 3.4 m / 109 m with ``quad``; the
-authors' own method reaches 0.082 m / 0.421 m.
+authors' own method reaches 0.082 m / 0.421 m. Its default method is ``kf-zvc``: the error-state
+filter's stillness test rejects most stances of a foot shaken by its heel strikes (loop closure
+67.7 m / 1080 m with ``eskf``).
 """
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
+
+import numpy as np
 
 from imunav.errors import SettingsError
+from imunav.records import ImuLog
 from imunav.settings import NavSettings
 from imunav.stationary import StationarySettings
 from imunav.zvc import ZvcSettings
@@ -31,6 +36,7 @@ PRESETS: dict[str, NavSettings] = {
             accel_floor_mps2=1.0,
         ),
         zvc=ZvcSettings(pose_accel_bias=False),
+        default_method="kf-zvc",
     ),
 }
 
@@ -41,3 +47,67 @@ def get_preset(name: str) -> NavSettings:
         return PRESETS[name]
     except KeyError:
         raise SettingsError(f"unknown preset {name!r}; choose one of {', '.join(PRESETS)}") from None
+
+
+@dataclass(frozen=True)
+class GaitSettings:
+    """What makes a log a walk on a foot-mounted IMU (:func:`choose_preset`).
+
+    Heel strikes: peaks of |f| above ``impact_mps2`` at least ``min_spacing_s`` apart, at least
+    ``min_impacts`` of them at a cadence within ``cadence_per_s``; and stances: at least
+    ``min_stances`` quiet runs (``quiet_window_s`` means of |w| below ``quiet_rate_radps`` and
+    of | |f| - g | below ``quiet_accel_mps2``) lasting ``stance_s``. Measured on ``../shared/data``:
+    the x-io walks have 31 / 70 impacts above 3 g at 0.74 / 0.99 per s and 15 / 36 stances; the
+    ANSFL quadrotor flights (rotor vibration, std of |f| ~3 m/s^2) at most 5 impacts, 0.11 per s;
+    EuRoC, PX4, the ground robots and the simulated flights none.
+    """
+
+    impact_mps2: float = 3.0 * 9.80665
+    min_spacing_s: float = 0.3
+    min_impacts: int = 8
+    cadence_per_s: tuple[float, float] = (0.3, 3.5)
+    quiet_window_s: float = 0.05
+    quiet_rate_radps: float = 1.0
+    quiet_accel_mps2: float = 2.0
+    stance_s: tuple[float, float] = (0.1, 1.0)
+    min_stances: int = 5
+
+
+def _stances(log: ImuLog, s: GaitSettings, dt: float, g: float) -> int:
+    """How many quiet runs of the log last a stance."""
+    n = max(1, round(s.quiet_window_s / dt))
+    m = len(log) // n
+    if m == 0:
+        return 0
+    rate = np.linalg.norm(log.gyro_b_radps[: m * n], axis=1).reshape(m, n).mean(axis=1)
+    force = np.linalg.norm(log.accel_b_mps2[: m * n], axis=1).reshape(m, n).mean(axis=1)
+    quiet = (rate < s.quiet_rate_radps) & (np.abs(force - g) < s.quiet_accel_mps2)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], quiet.astype(np.int8), [0]])))
+    lengths_s = (edges[1::2] - edges[0::2]) * n * dt
+    return int(np.count_nonzero((lengths_s >= s.stance_s[0]) & (lengths_s <= s.stance_s[1])))
+
+
+def choose_preset(log: ImuLog, settings: GaitSettings = GaitSettings()) -> tuple[str, str]:
+    """``("foot", why)`` when the log shows a gait (heel strikes at a walking cadence and short
+    stances), else ``("quad", why)``: the preset the CLI uses when ``--preset`` is not given."""
+    from scipy.signal import find_peaks
+
+    if len(log) < 3:
+        return "quad", "too few samples to look for a gait"
+    dt = float(np.median(np.diff(log.t_s)))
+    duration_s = float(log.t_s[-1] - log.t_s[0])
+    force = np.linalg.norm(log.accel_b_mps2, axis=1)
+    peaks, _ = find_peaks(
+        force, height=settings.impact_mps2, distance=max(1, round(settings.min_spacing_s / dt))
+    )
+    cadence = peaks.size / duration_s if duration_s > 0 else 0.0
+    g = float(np.median(force))
+    stances = _stances(log, settings, dt, g)
+    facts = (
+        f"{peaks.size} impacts above {settings.impact_mps2 / 9.80665:.1f} g ({cadence:.2f} per s), "
+        f"{stances} stances of {settings.stance_s[0]:g}-{settings.stance_s[1]:g} s"
+    )
+    lo, hi = settings.cadence_per_s
+    if peaks.size >= settings.min_impacts and lo <= cadence <= hi and stances >= settings.min_stances:
+        return "foot", f"a gait: {facts}"
+    return "quad", f"no gait: {facts}"

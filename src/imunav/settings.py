@@ -16,6 +16,8 @@ from imunav.errors import SettingsError
 from imunav.gaps import MAX_GAP_PERIODS
 from imunav.kalman.eskf import EskfSettings
 from imunav.kalman.models import AccelKfSettings, GyroKfSettings
+from imunav.methods import get_method
+from imunav.plausibility import PlausibilitySettings
 from imunav.stationary import StationarySettings
 from imunav.strapdown import LpfSettings
 from imunav.validity import ValiditySettings
@@ -27,6 +29,7 @@ __all__ = [
     "GyroKfSettings",
     "LpfSettings",
     "NavSettings",
+    "PlausibilitySettings",
     "StaticSettings",
     "StationarySettings",
     "ValiditySettings",
@@ -62,6 +65,9 @@ class NavSettings:
     validity : ValiditySettings
         How long a solution stays valid without a rest update, and the error budget of
         ``Trajectory.pos_std_m`` (:mod:`imunav.validity`).
+    default_method : str
+        What ``method="auto"`` (the default of ``navigate``, the ``Navigator`` and the CLI) runs:
+        ``eskf``; the ``foot`` preset's is ``kf-zvc`` (:mod:`imunav.methods`).
     """
 
     static: StaticSettings = field(default_factory=StaticSettings)
@@ -74,8 +80,11 @@ class NavSettings:
     eskf_noise: Literal["static", "given"] = "static"
     max_gap_periods: float = MAX_GAP_PERIODS
     validity: ValiditySettings = field(default_factory=ValiditySettings)
+    plausibility: PlausibilitySettings = field(default_factory=PlausibilitySettings)
+    default_method: str = "eskf"
 
     def __post_init__(self) -> None:
+        get_method(self.default_method)  # SettingsError for an unknown name
         if not (isinstance(self.max_gap_periods, int | float) and self.max_gap_periods > 1.0):
             raise SettingsError(
                 f"max_gap_periods must be a number > 1 (median periods), got {self.max_gap_periods!r}"

@@ -352,11 +352,26 @@ def centre_mask_kernel(
 
 
 @kernel
-def onset_mask_kernel(raw: NDArray[np.bool_], min_len: int, cal_hi: int, out: NDArray[np.bool_]) -> None:
-    """Causal mask from the trailing one (:func:`onset_step` per sample)."""
-    run = 0.0
+def onset_chunk_kernel(
+    raw: NDArray[np.bool_],
+    min_len: int,
+    k0: int,
+    cal_hi: int,
+    run_state: NDArray[np.float64],
+    out: NDArray[np.bool_],
+) -> None:
+    """Causal mask of a chunk whose first sample has global index ``k0`` (:func:`onset_step` per
+    sample; the run length is carried in ``run_state[0]``, so chunks give the whole log's mask)."""
+    run = run_state[0]
     for k in range(raw.shape[0]):
-        run, out[k] = onset_step(run, k < cal_hi, raw[k], float(min_len))
+        run, out[k] = onset_step(run, k0 + k < cal_hi, raw[k], float(min_len))
+    run_state[0] = run
+
+
+@kernel
+def onset_mask_kernel(raw: NDArray[np.bool_], min_len: int, cal_hi: int, out: NDArray[np.bool_]) -> None:
+    """Causal mask of a whole log from the trailing one."""
+    onset_chunk_kernel(raw, min_len, 0, cal_hi, np.zeros(1), out)
 
 
 def min_run_samples(t_s: FloatArray, settings: StationarySettings) -> int:

@@ -38,17 +38,18 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from imunav import navbuffer, navloop, pipeline
 from imunav._numba import entry_point
-from imunav._types import BoolArray, FloatArray, IntArray
+from imunav._types import FloatArray
 from imunav.calibrate import StaticSettings, calibrate, find_static_period
 from imunav.errors import RecordError, SettingsError
-from imunav.methods import DEFAULT_METHOD, get_method
+from imunav.eskf_stream import EskfStream
+from imunav.methods import DEFAULT_METHOD, get_method, resolve_method
+from imunav.navstate import NavChunk, NavState, concat_chunks, part_chunk, state_of, uncalibrated_chunk
 from imunav.records import Calibration, ImuLog
 from imunav.settings import NavSettings
 from imunav.stationary import window_samples
@@ -93,140 +94,12 @@ def _check_sample(t: float, gyro: FloatArray, accel: FloatArray) -> None:
         raise RecordError(f"non-finite sample at t={t}: gyro {gyro.tolist()}, accel {accel.tolist()}")
 
 
-class NavState:
-    """The navigator's estimate after one sample (world frame, see the package conventions).
-
-    Attributes
-    ----------
-    t_s : float
-    pos_w_m, vel_w_mps : (3,) m, m/s
-    euler_rad : (3,) roll, pitch, yaw, rad
-    stationary : bool
-        At rest by the causal detector (Alg. 1); the static period counts as at rest.
-    calibrated : bool
-        False while the static period is being measured (the other fields are then NaN/False).
-    unaided_s : float
-        Time since the last rest update, s (:mod:`imunav.validity`).
-    pos_std_m : (3,) m
-        Position standard deviation per world axis (the error budget of :mod:`imunav.validity`).
-    valid : bool
-        ``unaided_s <= ValiditySettings.max_unaided_s`` (False while calibrating).
-    segment : int
-        How many gaps came before this sample: each gap starts a new, separately calibrated segment.
-
-    The vectors are views of one array per sample, made when read: a per-sample
-    call from Python pays for one copy, not for ten fields.
-    """
-
-    __slots__ = ("_max_unaided_s", "_values", "calibrated", "segment", "stationary", "t_s")
-    _fields = (
-        "t_s",
-        "pos_w_m",
-        "vel_w_mps",
-        "euler_rad",
-        "stationary",
-        "calibrated",
-        "unaided_s",
-        "pos_std_m",
-        "valid",
-        "segment",
+def _one_state(c: NavChunk, segment: int, max_unaided_s: float) -> NavState:
+    """The NavState of a one-sample chunk."""
+    values = np.concatenate([c.pos_w_m[0], c.vel_w_mps[0], c.euler_rad[0], c.unaided_s[:1], c.pos_std_m[0]])
+    return state_of(
+        float(c.t_s[0]), values, bool(c.stationary[0]), bool(c.calibrated[0]), segment, max_unaided_s
     )
-    t_s: float
-    stationary: bool
-    calibrated: bool
-    segment: int
-    _values: FloatArray  # pos (3), vel (3), euler (3), unaided_s, pos_std_m (3)
-    _max_unaided_s: float
-
-    @property
-    def pos_w_m(self) -> FloatArray:
-        return self._values[0:3]
-
-    @property
-    def vel_w_mps(self) -> FloatArray:
-        return self._values[3:6]
-
-    @property
-    def euler_rad(self) -> FloatArray:
-        return self._values[6:9]
-
-    @property
-    def unaided_s(self) -> float:
-        return float(self._values[9])
-
-    @property
-    def pos_std_m(self) -> FloatArray:
-        return self._values[10:13]
-
-    @property
-    def valid(self) -> bool:
-        return bool(self._values[9] <= self._max_unaided_s)
-
-    def _asdict(self) -> dict[str, Any]:
-        return {name: getattr(self, name) for name in self._fields}
-
-    def __repr__(self) -> str:
-        return "NavState(" + ", ".join(f"{k}={v!r}" for k, v in self._asdict().items()) + ")"
-
-
-def _state(
-    t: float, values: FloatArray, stationary: bool, calibrated: bool, segment: int, max_unaided_s: float
-) -> NavState:
-    """A NavState without a Python ``__init__`` call (the per-sample path)."""
-    st = _new(NavState)
-    st.t_s = t
-    st._values = values
-    st.stationary = stationary
-    st.calibrated = calibrated
-    st.segment = segment
-    st._max_unaided_s = max_unaided_s
-    return st
-
-
-_new = object.__new__
-
-
-class NavChunk(NamedTuple):
-    """The estimates after each sample of a chunk: as :class:`NavState`, with a leading (m,) axis."""
-
-    t_s: FloatArray
-    pos_w_m: FloatArray
-    vel_w_mps: FloatArray
-    euler_rad: FloatArray
-    stationary: BoolArray
-    calibrated: BoolArray
-    unaided_s: FloatArray
-    pos_std_m: FloatArray
-    valid: BoolArray
-    segment: IntArray
-
-
-def _uncalibrated(t_s: FloatArray, segment: int) -> NavChunk:
-    m = t_s.size
-    nan = np.full((m, 3), np.nan)
-    no = np.zeros(m, bool)
-    return NavChunk(
-        t_s,
-        nan,
-        nan.copy(),
-        nan.copy(),
-        no,
-        no.copy(),
-        np.full(m, np.nan),
-        nan.copy(),
-        no.copy(),
-        np.full(m, segment),
-    )
-
-
-def _part(chunk: NavChunk, rows: slice) -> NavChunk:
-    return NavChunk._make(field[rows] for field in chunk)
-
-
-def _concat(chunks: list[NavChunk]) -> NavChunk:
-    if len(chunks) == 1:
-        return chunks[0]
-    return NavChunk._make(np.concatenate(parts) for parts in zip(*chunks, strict=True))
 
 
 class Navigator:
@@ -235,7 +108,10 @@ class Navigator:
     Parameters
     ----------
     method : str
-        A method of :func:`imunav.pipeline.navigate` (see :mod:`imunav.methods`); all but ``eskf``.
+        A method of :func:`imunav.pipeline.navigate` (see :mod:`imunav.methods`; default
+        ``"auto"``: the settings' ``default_method``). ``eskf`` runs
+        :class:`imunav.eskf_stream.EskfStream`: the error-state filter, causal (no smoother),
+        one chunk at a time (a sample costs tens of microseconds there, not ~2).
     settings : NavSettings, optional
     check_every : int, optional
         While calibrating, how many samples pass between two checks of the static-period rule
@@ -255,13 +131,8 @@ class Navigator:
         *,
         check_every: int | None = None,
     ) -> None:
-        self._method = get_method(method)
         self._settings = settings or NavSettings()
-        if self._method.eskf:
-            raise SettingsError(
-                "the streaming navigator does not run 'eskf' yet; navigate(log, 'eskf', causal=True) "
-                "gives its causal trajectory"
-            )
+        self._method = get_method(resolve_method(method, self._settings.default_method))
         if check_every is not None and check_every < 1:
             raise SettingsError(f"check_every must be >= 1, got {check_every}")
         self._check_every = check_every
@@ -282,6 +153,7 @@ class Navigator:
         self._max_step_s = np.inf  # a longer step is a gap; known once calibrated
         self._state: FloatArray | None = None
         self._one: Callable[..., int] | None = None  # the compiled per-sample step, once calibrated
+        self._eskf: EskfStream | None = None  # method "eskf": its chunked filter, once calibrated
         self._out: FloatArray = np.zeros(13)
         self._token: FloatArray = np.empty(0)
         self._calibration: Calibration | None = None
@@ -324,23 +196,23 @@ class Navigator:
         if t - self._t_last > self._max_step_s:  # a gap after a calibrated sample (inf before)
             _check_sample(t, gyro, accel)
             self._gap(t)
+        if self._eskf is not None:  # one sample as a chunk of one (the filter has no scalar entry)
+            _check_sample(t, gyro, accel)
+            self._t_last = t
+            c = self._run(np.array([t]), gyro.reshape(1, 3).copy(), accel.reshape(1, 3).copy())
+            return _one_state(c, self._segment, self._max_unaided_s)
         if self._one is None:
             _check_sample(t, gyro, accel)
             if t - self._t_last > self._step_limit():  # a gap while calibrating
                 self._gap(t)
             self._t_last = t
             c = self._calibrating(np.array([t]), gyro.reshape(1, 3), accel.reshape(1, 3), False)
-            values = np.concatenate(
-                [c.pos_w_m[0], c.vel_w_mps[0], c.euler_rad[0], c.unaided_s[:1], c.pos_std_m[0]]
-            )
-            return _state(
-                t, values, bool(c.stationary[0]), bool(c.calibrated[0]), self._segment, self._max_unaided_s
-            )
+            return _one_state(c, self._segment, self._max_unaided_s)
         code = self._one(self._token, self._state, t, gyro, accel)
         if code < 0:  # the kernel checks shape and finiteness first and leaves its state untouched
             _check_sample(t, gyro, accel)
         self._t_last = t
-        return _state(t, self._out.copy(), code == 1, True, self._segment, self._max_unaided_s)
+        return state_of(t, self._out.copy(), code == 1, True, self._segment, self._max_unaided_s)
 
     def update_many(self, t_s: ArrayLike, gyro_b_radps: ArrayLike, accel_b_mps2: ArrayLike) -> NavChunk:
         """Process a chunk: times (m,), body rates (m, 3), specific forces (m, 3)."""
@@ -352,7 +224,7 @@ class Navigator:
             got = f"{t.shape}, {gyro.shape}, {accel.shape}"
             raise RecordError(f"expected shapes t (m,), gyro (m, 3), accel (m, 3), got {got}")
         if m == 0:
-            return _uncalibrated(t, self._segment)
+            return uncalibrated_chunk(t, self._segment)
         if not (np.all(np.isfinite(gyro)) and np.all(np.isfinite(accel)) and np.all(np.isfinite(t))):
             raise RecordError("non-finite value in the chunk")
         if not (t[0] > self._t_last and np.all(t[1:] > t[:-1])):
@@ -370,7 +242,7 @@ class Navigator:
             else:
                 parts.append(self._run(t[lo:hi], gyro[lo:hi], accel[lo:hi]))
             lo = hi
-        return _concat(parts)
+        return concat_chunks(parts)
 
     # ---- internals --------------------------------------------------------------------------
 
@@ -408,6 +280,8 @@ class Navigator:
     def _run(self, t: FloatArray, gyro: FloatArray, accel: FloatArray) -> NavChunk:
         if self._state is None:
             raise RuntimeError("_run before calibration")  # internal: callers check calibrated
+        if self._eskf is not None:
+            return self._eskf.run(t, gyro, accel, self._segment)
         o = pipeline.run_causal(self._token, self._state, t, gyro, accel)
         ok = np.ones(t.size, dtype=np.bool_)
         valid = self._settings.validity.valid(o.unaided_s)
@@ -440,28 +314,36 @@ class Navigator:
         n_before = self._n_buf
         self._append(t, gyro, accel)
         if not whole_chunk and self._n_buf < self._next_check:
-            return _uncalibrated(t, self._segment)
+            return uncalibrated_chunk(t, self._segment)
         log = self._decided()
         if log is None:
-            return _uncalibrated(t, self._segment)
+            return uncalibrated_chunk(t, self._segment)
         # calibrate exactly as navigate(log, causal=True) does, then run the buffer through the kernel
         calib = calibrate(log, None, self._static)
         cal_hi = int(np.searchsorted(log.t_s, calib.stop_s, side="right"))
         self._calibration = calib
-        self._token, self._state = pipeline.causal_buffer(log, calib, self._method, self._settings, cal_hi)
-        nav_block = navbuffer.block(self._state, navbuffer.B_NAV)
-        self._out = nav_block[navbuffer.N_OUT : navbuffer.N_VOUT + 4]
         self._max_step_s = self._settings.max_gap_periods * float(
             np.median(np.diff(log.t_s[: max(cal_hi, 2)]))
         )
-        everything = self._run(log.t_s, log.gyro_b_radps, log.accel_b_mps2)
+        if self._method.eskf:
+            self._eskf = EskfStream(log, calib, self._settings, cal_hi)
+            self._state = np.empty(0)  # calibrated (the filter's state lives in the stream)
+            return self._after_calibration(log, n_before)
+        self._token, self._state = pipeline.causal_buffer(log, calib, self._method, self._settings, cal_hi)
+        nav_block = navbuffer.block(self._state, navbuffer.B_NAV)
+        self._out = nav_block[navbuffer.N_OUT : navbuffer.N_VOUT + 4]
         any_stride = np.zeros(6)[::2]  # the entry point for float64 1-d arrays of any layout
         self._one = entry_point(navloop.causal_one, self._token, self._state, 0.0, any_stride, any_stride)
-        self._backfill = _part(everything, slice(0, n_before))
+        return self._after_calibration(log, n_before)
+
+    def _after_calibration(self, log: ImuLog, n_before: int) -> NavChunk:
+        """Run the buffered samples, keep the backfill, return the outputs of the current chunk."""
+        everything = self._run(log.t_s, log.gyro_b_radps, log.accel_b_mps2)
+        self._backfill = part_chunk(everything, slice(0, n_before))
         self._buf_t = np.empty(0)
         self._buf_g = self._buf_a = np.empty((0, 3))
         self._n_buf = 0
-        return _part(everything, slice(n_before, None))
+        return part_chunk(everything, slice(n_before, None))
 
     def _decided(self) -> ImuLog | None:
         """The buffer as a log once the static-period rule has decided, else None (next check set)."""

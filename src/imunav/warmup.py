@@ -44,13 +44,14 @@ def warm_up() -> float:
         navigate(log, name)
         navigate(log, name, causal=True)
     literal = replace(NavSettings(), zvc=ZvcSettings(mode="literal"))
-    navigate(log, settings=literal, intermediates=True)
-    navigate(log, settings=literal, causal=True, intermediates=True)
+    navigate(log, "kf-zvc", literal, intermediates=True)
+    navigate(log, "kf-zvc", literal, causal=True, intermediates=True)
     _say("the streaming navigator")
-    nav = Navigator()
-    nav.update_many(log.t_s[:300], log.gyro_b_radps[:300], log.accel_b_mps2[:300])
-    for k in range(300, 320):
-        nav.update(float(log.t_s[k]), np.asarray(log.gyro_b_radps[k]), np.asarray(log.accel_b_mps2[k]))
+    for name in ("kf-zvc", "eskf"):
+        nav = Navigator(name)
+        nav.update_many(log.t_s[:300], log.gyro_b_radps[:300], log.accel_b_mps2[:300])
+        for k in range(300, 320):
+            nav.update(float(log.t_s[k]), np.asarray(log.gyro_b_radps[k]), np.asarray(log.accel_b_mps2[k]))
     return time.perf_counter() - t0
 
 

@@ -110,7 +110,7 @@ class ReferenceEskf:
         s = self.settings
         q = np.zeros(15)
         q[3:6] = s.accel_noise_mps2_per_sqrt_hz**2 * dt
-        q[6:9] = s.gyro_noise_radps_per_sqrt_hz**2 * dt
+        q[6:9] = s.gyro_noise_radps_per_sqrt_hz**2 * dt + s.gyro_scale_std**2 * np.linalg.norm(w) * dt
         q[9:12] = s.gyro_bias_rw_radps_per_sqrt_s**2 * dt
         q[12:15] = s.accel_bias_rw_mps2_per_sqrt_s**2 * dt
         self.Qs = self.Qs + q

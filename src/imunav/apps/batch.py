@@ -391,7 +391,7 @@ def run_batch(
     inputs: Sequence[str],
     out: str | Path,
     *,
-    method: str = "kf-zvc",
+    method: str = "auto",
     preset: str = "quad",
     workers: int = 2,
     scheduler: str | None = None,
@@ -432,10 +432,10 @@ def run_batch(
     KeyboardInterrupt
         After cancelling the tasks and writing the table of what finished.
     """
-    from imunav.methods import get_method
+    from imunav.methods import get_method, resolve_method
     from imunav.presets import get_preset
 
-    get_method(method)
+    get_method(resolve_method(method, get_preset(preset).default_method))
     if scheduler is None and workers < 1:
         raise SettingsError(f"--workers must be >= 1, got {workers}")
     parsed = parse_sets(sets, get_preset(preset))

@@ -17,6 +17,7 @@ from typing import Any, Literal
 import numpy as np
 
 from imunav.errors import ImuNavError
+from imunav.evaluate.metrics import ERROR_AFTER_S
 from imunav.report.document import markdown_table
 
 Status = Literal["ok", "skipped", "failed"]
@@ -117,6 +118,11 @@ def _drift_cell(metrics: dict[str, Any], horizon: float, reinit: bool = False) -
     return "-"
 
 
+def _after_cell(metrics: dict[str, Any]) -> str:
+    after = metrics.get("error_after_m") or {}
+    return " / ".join(_fmt(after.get(f"{h:g}"), ".2f") for h in ERROR_AFTER_S)
+
+
 def _cells(r: SuiteRow) -> list[str]:
     m = r.metrics
     if "loop_closure_m" in m:
@@ -126,6 +132,7 @@ def _cells(r: SuiteRow) -> list[str]:
             "-",
             f"**{m['loop_closure_m']:.3f}** loop closure ({m['loop_closure_pct_of_walk']:.1f} % of "
             f"~{m['walk_length_m']:g} m)",
+            "-",
             "-",
             "-",
             "-",
@@ -146,6 +153,7 @@ def _cells(r: SuiteRow) -> list[str]:
         epe,
         acc,
         _fmt(m["ate_m"], ".3f"),
+        _after_cell(m),
         _fmt(m.get("tilt_rmse_deg"), ".2f"),
         "-" if att is None else f"{att[2]:.2f}",
         *[_drift_cell(m, h) for h in HORIZONS_S],
@@ -165,6 +173,7 @@ _HEADER = [
     "end-point err (m)",
     "accuracy x/y/z (%)",
     "ATE (m)",
+    "error at +10 s / +30 s (m)",
     "roll/pitch (tilt) RMSE (deg)",
     "yaw RMSE (deg)",
     *[f"drift {h:g} s med / p90 (m)" for h in HORIZONS_S],
@@ -191,6 +200,11 @@ def _group_summary(rows: list[SuiteRow]) -> list[str]:
                 vals.append(float(v))
         return float(np.median(vals)) if vals else None
 
+    def med_after(h: float) -> float | None:
+        vals = [r.metrics.get("error_after_m", {}).get(f"{h:g}") for r in ok]
+        vals = [v for v in vals if v is not None]
+        return float(np.median(vals)) if vals else None
+
     def drift(h: float, reinit: bool = False) -> str:
         med_v, p90_v = [], []
         suffix = "_vel_reinit_m" if reinit else "_m"
@@ -210,6 +224,7 @@ def _group_summary(rows: list[SuiteRow]) -> list[str]:
         f"{_fmt(epe)} ({_fmt(pct, '.1f')} %)",
         acc,
         _fmt(med("ate_m")),
+        " / ".join(_fmt(med_after(h), ".2f") for h in ERROR_AFTER_S),
         _fmt(med("tilt_rmse_deg"), ".2f"),
         _fmt(med("att_rmse_deg", 2), ".2f"),
         *[drift(h) for h in HORIZONS_S],

@@ -84,4 +84,5 @@ def format_summary(summary: dict[str, Any]) -> str:
         )
     if summary["gaps"]:
         lines.append(f"gaps       {len(summary['gaps'])} flagged (first at {summary['gaps'][0][0]:.3f} s)")
+    lines += [f"warning    {w}" for w in summary.get("warnings", [])]
     return "\n".join(lines)

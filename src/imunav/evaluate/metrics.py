@@ -24,6 +24,10 @@ ACCURACY_MIN_DISPLACEMENT_M = 0.1
 #: Truth path length below which the end-point error is not given in % of it, m.
 MIN_PATH_LENGTH_M = 1e-3
 
+#: Times after the start at which ``as_dict`` reports the position error (``error_after_m``), s:
+#: a flight's error 10 s and 30 s after the first ground-truth time (issues 9 and 10).
+ERROR_AFTER_S: tuple[float, ...] = (10.0, 30.0)
+
 
 def paper_accuracy_pct(
     estimated_m: float, true_m: float, min_true_m: float = ACCURACY_MIN_DISPLACEMENT_M
@@ -214,6 +218,14 @@ class EvaluationReport:
         """Length of the associated span, s."""
         return self.t_end_s - self.t_start_s
 
+    def error_after(self, after_s: float) -> float | None:
+        """3-D position error ``after_s`` after the first common sample (where the alignment put
+        truth on ours), m, interpolated; None beyond the span."""
+        tq = self.t_start_s + after_s
+        if not after_s >= 0.0 or tq > self.t_end_s + 1e-9:
+            return None
+        return float(np.linalg.norm([np.interp(tq, self.t_s, self.pos_err_w_m[:, k]) for k in range(3)]))
+
     def drift_at(self, horizon_s: float) -> DriftStat | None:
         """The drift entry of ``horizon_s``, or None when it was skipped."""
         for d in self.drift:
@@ -246,6 +258,7 @@ class EvaluationReport:
             "final_att_err_deg": None if self.final_att_err_deg is None else list(self.final_att_err_deg),
             "drift": [vars(d).copy() for d in self.drift],
             "skipped_horizons_s": list(self.skipped_horizons_s),
+            "error_after_m": {f"{h:g}": self.error_after(h) for h in ERROR_AFTER_S},
             "gyro_bias_rmse_b_radps": (
                 None if self.gyro_bias_rmse_b_radps is None else list(self.gyro_bias_rmse_b_radps)
             ),
@@ -394,6 +407,7 @@ def evaluate(
 __all__ = [
     "ACCURACY_MIN_DISPLACEMENT_M",
     "DEFAULT_HORIZONS_S",
+    "ERROR_AFTER_S",
     "MIN_PATH_LENGTH_M",
     "DriftStat",
     "EvaluationReport",

@@ -75,7 +75,8 @@ P_FORCE_AFTER_S = 15  # accept a candidate run rejected continuously this long
 P_USE_ZERO_RATE, P_USE_REST_GRAVITY, P_USE_HOLD, P_USE_MOTION_GRAVITY = 16, 17, 18, 19
 P_USE_STILL_TEST = 20  # test a candidate's rate and specific force against the state first
 P_STILL_FLOOR_VAR = 21  # floor of the specific-force test, (m/s^2)^2
-PARAM_SIZE = 22
+P_GYRO_SCALE_VAR = 22  # gyro scale-factor variance: attitude noise per radian turned, rad^2/rad
+PARAM_SIZE = 23
 
 # --- rest flags per sample
 REST_NONE, REST_ACCEPTED, REST_REJECTED, REST_FORCED, REST_PENDING = 0, 1, 2, 3, 4
@@ -244,7 +245,9 @@ def eskf_predict(
     phi[7, 11] -= dt * r12
     phi[8, 11] -= dt * r22
     qa = params[P_ACCEL_PSD] * dt
-    qg = params[P_GYRO_PSD] * dt
+    # white noise, plus the scale-factor error: k^2 |w dt| (x 1 rad), so that a turn of theta
+    # leaves the std k sqrt(theta) (the error of a constant scale k is k theta: exact at 1 rad)
+    qg = params[P_GYRO_PSD] * dt + params[P_GYRO_SCALE_VAR] * math.sqrt(wx * wx + wy * wy + wz * wz) * dt
     qbg = params[P_GYRO_RW_PSD] * dt
     qba = params[P_ACCEL_RW_PSD] * dt
     for i in range(3):

@@ -1,0 +1,228 @@
+"""Settings of the error-state filter (:mod:`imunav.kalman.eskf`): the frozen record, the noise
+from a static period or a Kalibr ``imu.yaml``, and the parameter array the kernels read."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+from scipy.stats import chi2
+
+from imunav.errors import SettingsError
+from imunav.kalman.eskf_kernels import (
+    P_ACCEL_PSD,
+    P_ACCEL_REJECT,
+    P_ACCEL_RW_PSD,
+    P_COV_PERIOD,
+    P_FORCE_AFTER_S,
+    P_GATE_AUX,
+    P_GATE_MOTION,
+    P_GATE_REST,
+    P_GRAV_FLOOR_VAR,
+    P_GRAV_MOTION_VAR,
+    P_GRAVITY,
+    P_GYRO_PSD,
+    P_GYRO_RW_PSD,
+    P_GYRO_SCALE_VAR,
+    P_HOLD_VAR,
+    P_STILL_FLOOR_VAR,
+    P_USE_HOLD,
+    P_USE_MOTION_GRAVITY,
+    P_USE_REST_GRAVITY,
+    P_USE_STILL_TEST,
+    P_USE_ZERO_RATE,
+    P_ZERO_RATE_FLOOR_VAR,
+    P_ZUPT_VAR,
+    PARAM_SIZE,
+)
+from imunav.records import Calibration, FloatArray
+
+__all__ = ["EskfSettings", "gravity_of", "params_array", "settings_from_calibration", "settings_from_kalibr"]
+
+
+@dataclass(frozen=True)
+class EskfSettings:
+    """Error-state filter settings (SI; densities per sqrt(Hz), random walks per sqrt(s)).
+
+    Attributes
+    ----------
+    gyro_noise_radps_per_sqrt_hz, accel_noise_mps2_per_sqrt_hz : float
+        White-noise densities (Kalibr ``*_noise_density``); std per sample = density * sqrt(fs).
+    gyro_bias_rw_radps_per_sqrt_s, accel_bias_rw_mps2_per_sqrt_s : float
+        Bias random-walk densities (Kalibr ``*_random_walk``).
+    accel_bias_std_mps2, zupt_std_mps : float
+        Prior std of the accelerometer bias left after levelling (it hides in the levelled
+        tilt); std of the zero-velocity measurement.
+    zero_rate_floor_radps, gravity_floor_mps2 : float
+        Added (in quadrature) to the block-mean noise of the zero-rate / rest-gravity updates.
+    gravity_motion_std_mps2 : float
+        Std of the gravity measurement in motion.
+    position_hold : bool, position_hold_std_m : float
+        Hold the position of a rest run (from its first accepted block) while it lasts.
+    gate_probability : float
+        Chi-square probability of the zero-velocity gate (3 dof) that accepts a rest candidate.
+    aux_gate_probability, motion_gate_probability : float
+        Same for the other rest updates and for gravity aiding in motion.
+    rest_force_after_s : float
+        A candidate run rejected this long is accepted without the velocity gate (``inf``: never);
+        never one that fails the stillness test.
+    still_test : bool, still_floor_mps2 : float
+        Test a candidate's rate and specific force against the state first (False: the velocity
+        gate alone decides); the floor is added in quadrature to that test's specific-force noise.
+    gyro_scale_std : float
+        Gyro scale-factor (and axis misalignment) uncertainty k: attitude noise k^2 per radian
+        turned (MEMS: 0.2-1 %). Off (0) by default: on the PX4 bench log (hand-rotated) 0.005
+        brings the tilt RMSE against EKF2 from 1.19 to 0.60 deg, but the larger attitude
+        covariance after a yaw weakens the stillness test (simulated yaw-then-translate p90:
+        3.1 % of path -> 43 %).
+    cov_period_s : float
+        Covariance epoch period (0: every sample); the updates run at the epochs.
+    zero_rate, rest_gravity, motion_gravity : bool
+        Enable the zero-rate and rest-gravity updates and gravity aiding in motion.
+    accel_rejection_mps2 : float
+        Gravity aiding in motion only when | |f| - g | is at most this.
+    gravity_mps2 : float or None
+        Gravity magnitude the filter uses; None: the static segment's (which hides the bias
+        along gravity in g; a known local value makes it observable once the body has tilted).
+    """
+
+    gyro_noise_radps_per_sqrt_hz: float = 2e-4
+    accel_noise_mps2_per_sqrt_hz: float = 2e-3
+    gyro_bias_rw_radps_per_sqrt_s: float = 1e-4
+    accel_bias_rw_mps2_per_sqrt_s: float = 1e-3
+    accel_bias_std_mps2: float = 0.05
+    zupt_std_mps: float = 0.01
+    zero_rate_floor_radps: float = 1e-4
+    gravity_floor_mps2: float = 0.005
+    gravity_motion_std_mps2: float = 0.5
+    position_hold: bool = False
+    position_hold_std_m: float = 0.002
+    gate_probability: float = 0.999
+    aux_gate_probability: float = 0.9999
+    motion_gate_probability: float = 0.99
+    rest_force_after_s: float = 1.0
+    cov_period_s: float = 0.05
+    zero_rate: bool = True
+    rest_gravity: bool = True
+    motion_gravity: bool = True
+    accel_rejection_mps2: float = 0.1
+    gravity_mps2: float | None = None
+    still_test: bool = True
+    still_floor_mps2: float = 0.0
+    gyro_scale_std: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in (
+            "gyro_noise_radps_per_sqrt_hz",
+            "accel_noise_mps2_per_sqrt_hz",
+            "zupt_std_mps",
+            "gravity_motion_std_mps2",
+            "position_hold_std_m",
+        ):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise SettingsError(f"{name} must be finite and > 0, got {value!r}")
+        for name in (
+            "gyro_bias_rw_radps_per_sqrt_s",
+            "accel_bias_rw_mps2_per_sqrt_s",
+            "accel_bias_std_mps2",
+            "zero_rate_floor_radps",
+            "gravity_floor_mps2",
+            "cov_period_s",
+            "accel_rejection_mps2",
+            "still_floor_mps2",
+            "gyro_scale_std",
+        ):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise SettingsError(f"{name} must be finite and >= 0, got {value!r}")
+        for name in ("gate_probability", "aux_gate_probability", "motion_gate_probability"):
+            value = getattr(self, name)
+            if not 0.0 < value < 1.0:
+                raise SettingsError(f"{name} must be in (0, 1), got {value!r}")
+        if self.gravity_mps2 is not None and not 5.0 < self.gravity_mps2 < 15.0:
+            raise SettingsError(f"gravity_mps2 must be a gravity in m/s^2 (5..15), got {self.gravity_mps2!r}")
+        if not self.rest_force_after_s >= 0.0:
+            raise SettingsError(f"rest_force_after_s must be >= 0, got {self.rest_force_after_s!r}")
+
+
+def settings_from_calibration(calib: Calibration, base: EskfSettings = EskfSettings()) -> EskfSettings:
+    """``base`` with the white-noise densities of the static segment.
+
+    A white noise of variance sigma^2 sampled at fs has density sigma / sqrt(fs) (per sqrt(Hz));
+    fs is the static segment's mean rate, sigma^2 the mean of the per-axis variances.
+    """
+    fs = (calib.n_samples - 1) / (calib.stop_s - calib.start_s)
+    return replace(
+        base,
+        gyro_noise_radps_per_sqrt_hz=math.sqrt(float(np.mean(calib.gyro_var_b)) / fs),
+        accel_noise_mps2_per_sqrt_hz=math.sqrt(float(np.mean(calib.accel_var_b)) / fs),
+    )
+
+
+_KALIBR_KEYS = {
+    "gyroscope_noise_density": "gyro_noise_radps_per_sqrt_hz",
+    "gyroscope_random_walk": "gyro_bias_rw_radps_per_sqrt_s",
+    "accelerometer_noise_density": "accel_noise_mps2_per_sqrt_hz",
+    "accelerometer_random_walk": "accel_bias_rw_mps2_per_sqrt_s",
+}
+
+
+def settings_from_kalibr(imu: Mapping[str, Any], base: EskfSettings = EskfSettings()) -> EskfSettings:
+    """``base`` with the noise of a Kalibr IMU description (the dict of an ``imu.yaml``).
+
+    Keys ``gyroscope_noise_density`` (rad/s/sqrt(Hz)), ``gyroscope_random_walk`` (rad/s^2/sqrt(Hz)),
+    ``accelerometer_noise_density`` (m/s^2/sqrt(Hz)), ``accelerometer_random_walk``
+    (m/s^3/sqrt(Hz)); all four are required.
+    """
+    missing = [key for key in _KALIBR_KEYS if key not in imu]
+    if missing:
+        raise SettingsError(f"Kalibr IMU description lacks {missing}; got keys {sorted(imu)}")
+    try:
+        values = {field: float(imu[key]) for key, field in _KALIBR_KEYS.items()}
+    except (TypeError, ValueError) as err:
+        raise SettingsError(f"Kalibr IMU noise values must be numbers: {err}") from err
+    return replace(
+        base,
+        gyro_noise_radps_per_sqrt_hz=values["gyro_noise_radps_per_sqrt_hz"],
+        gyro_bias_rw_radps_per_sqrt_s=values["gyro_bias_rw_radps_per_sqrt_s"],
+        accel_noise_mps2_per_sqrt_hz=values["accel_noise_mps2_per_sqrt_hz"],
+        accel_bias_rw_mps2_per_sqrt_s=values["accel_bias_rw_mps2_per_sqrt_s"],
+    )
+
+
+def gravity_of(calib: Calibration, settings: EskfSettings) -> float:
+    """The gravity magnitude the filter uses: ``settings.gravity_mps2`` or the calibration's."""
+    return calib.gravity_mps2 if settings.gravity_mps2 is None else settings.gravity_mps2
+
+
+def params_array(settings: EskfSettings, gravity_mps2: float) -> FloatArray:
+    """The settings as the numbers the kernels read (indices ``P_*`` of eskf_kernels)."""
+    p = np.zeros(PARAM_SIZE)
+    p[P_COV_PERIOD] = settings.cov_period_s
+    p[P_GRAVITY] = gravity_mps2
+    p[P_GYRO_PSD] = settings.gyro_noise_radps_per_sqrt_hz**2
+    p[P_ACCEL_PSD] = settings.accel_noise_mps2_per_sqrt_hz**2
+    p[P_GYRO_RW_PSD] = settings.gyro_bias_rw_radps_per_sqrt_s**2
+    p[P_ACCEL_RW_PSD] = settings.accel_bias_rw_mps2_per_sqrt_s**2
+    p[P_ZUPT_VAR] = settings.zupt_std_mps**2
+    p[P_ZERO_RATE_FLOOR_VAR] = settings.zero_rate_floor_radps**2
+    p[P_GRAV_FLOOR_VAR] = settings.gravity_floor_mps2**2
+    p[P_GRAV_MOTION_VAR] = settings.gravity_motion_std_mps2**2
+    p[P_HOLD_VAR] = settings.position_hold_std_m**2
+    p[P_GATE_REST] = float(chi2.ppf(settings.gate_probability, 3))
+    p[P_GATE_AUX] = float(chi2.ppf(settings.aux_gate_probability, 3))
+    p[P_GATE_MOTION] = float(chi2.ppf(settings.motion_gate_probability, 3))
+    p[P_ACCEL_REJECT] = settings.accel_rejection_mps2
+    p[P_FORCE_AFTER_S] = settings.rest_force_after_s
+    p[P_USE_ZERO_RATE] = float(settings.zero_rate)
+    p[P_USE_REST_GRAVITY] = float(settings.rest_gravity)
+    p[P_USE_HOLD] = float(settings.position_hold)
+    p[P_USE_MOTION_GRAVITY] = float(settings.motion_gravity)
+    p[P_USE_STILL_TEST] = float(settings.still_test)
+    p[P_STILL_FLOOR_VAR] = settings.still_floor_mps2**2
+    p[P_GYRO_SCALE_VAR] = settings.gyro_scale_std**2
+    return p
