@@ -90,3 +90,17 @@ def test_imufusion_attitude_uses_our_conventions() -> None:
 def _slice(truth: GroundTruth, start: int) -> GroundTruth:
     assert truth.quat_wxyz is not None
     return GroundTruth(truth.t_s[start:], truth.pos_w_m[start:], quat_wxyz=truth.quat_wxyz[start:])
+
+
+def test_noise_only_errors_keep_the_noise_and_nothing_else() -> None:
+    from dataclasses import replace
+
+    from imunav.report.acceptance import noise_only_errors
+    from imunav.sim import SensorErrors
+
+    e, mems = noise_only_errors(), SensorErrors()
+    assert e.gyro.noise_std == mems.gyro.noise_std
+    assert e.accel.noise_std == mems.accel.noise_std
+    assert e.mounting_max_rad == 0.0
+    for triad in (e.gyro, e.accel):  # without its noise the triad adds no error at all
+        assert replace(triad, noise_std=(0.0, 0.0, 0.0)).is_clean

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from imunav.errors import CalibrationError, SettingsError
-from imunav.frames import level_from_specific_force
+from imunav.frames import STANDARD_GRAVITY_MPS2, level_from_specific_force
 from imunav.records import Calibration, ImuLog
 from imunav.stationary import StationarySettings, detect_stationary, window_samples
 
@@ -249,5 +249,38 @@ def with_accel_bias(calib: Calibration, accel_bias_b_mps2: np.ndarray) -> Calibr
         accel_mean_b_mps2=mean,
         accel_var_b=calib.accel_var_b,
         gravity_mps2=float(np.linalg.norm(mean)),
+        euler0_rad=level_from_specific_force(mean),
+    )
+
+
+def assumed_calibration(
+    log: ImuLog, level_s: float, gyro_noise_radps_per_sqrt_hz: float, accel_noise_mps2_per_sqrt_hz: float
+) -> Calibration:
+    """A calibration for a log that does not start at rest (CLI ``--no-static``).
+
+    Nothing measured the biases, so the gyro bias is zero; roll and pitch come from the mean
+    specific force of the first ``level_s`` seconds (exact only if the body did not accelerate on
+    average there: a hover, a cruise); gravity is standard; the noise variances are the given
+    densities squared times the sample rate (|mean f| in motion is not g, so gravity is
+    :data:`imunav.frames.STANDARD_GRAVITY_MPS2`) (a Kalibr imu.yaml, or MEMS-class defaults). Its
+    "static period" is the first two samples: nothing is taken to be at rest.
+    """
+    t = log.t_s
+    if len(log) < 3:
+        raise CalibrationError(f"log too short to navigate: {len(log)} samples")
+    if not (level_s > 0.0 and np.isfinite(level_s)):
+        raise SettingsError(f"the levelling window must be > 0 s, got {level_s!r}")
+    hi = max(2, int(np.searchsorted(t, t[0] + level_s, side="right")))
+    mean = log.accel_b_mps2[:hi].mean(axis=0)
+    fs = 1.0 / float(np.median(np.diff(t)))
+    return Calibration(
+        start_s=float(t[0]),
+        stop_s=float(t[1]),
+        n_samples=2,
+        gyro_bias_b_radps=np.zeros(3),
+        gyro_var_b=np.full(3, max(gyro_noise_radps_per_sqrt_hz**2 * fs, VARIANCE_FLOOR)),
+        accel_mean_b_mps2=mean,
+        accel_var_b=np.full(3, max(accel_noise_mps2_per_sqrt_hz**2 * fs, VARIANCE_FLOOR)),
+        gravity_mps2=STANDARD_GRAVITY_MPS2,
         euler0_rad=level_from_specific_force(mean),
     )

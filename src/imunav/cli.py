@@ -13,10 +13,12 @@ from typing import Any, TextIO
 from imunav import __version__
 from imunav.cli_checks import (
     StaticArg,
+    add_no_static_options,
     add_preset_option,
     add_truth_options,
     check_outputs,
     navigate_across_gaps,
+    no_static_setup,
     parse_static,
     positive_float,
     positive_int,
@@ -89,14 +91,17 @@ def _read(args: argparse.Namespace, path: str | Path | None = None) -> Any:
 def _navigate(args: argparse.Namespace, log: Any, method: str, **kw: Any) -> tuple[Any, Any, list[Any]]:
     """Navigate ``log`` without integrating across a gap: (trajectory, the log navigated, segments).
 
-    The settings are ``kw["settings"]``, else those of the preset (:func:`_preset`)."""
+    The settings are ``kw["settings"]``, else those of the preset (:func:`preset_settings`)."""
     from imunav.pipeline import navigate
 
     static = _static_s(args.static, log)
-    kw["settings"] = replace(kw.get("settings") or preset_settings(args, log), max_gap_periods=args.max_gap)
+    settings = replace(kw.get("settings") or preset_settings(args, log), max_gap_periods=args.max_gap)
+    kw["settings"], assumed = no_static_setup(args, settings)
     return navigate_across_gaps(
         log,
-        lambda part: navigate(part, method, static=static, **kw),
+        lambda part: navigate(
+            part, method, static=static, calibration=assumed(part) if assumed else None, **kw
+        ),
         static_s=static,
         max_gap_periods=args.max_gap,
     )
@@ -121,6 +126,7 @@ def _cmd_run(args: argparse.Namespace, out: TextIO) -> int:
     )
     summary = run_summary(log, traj)
     summary["log_samples"] = len(whole)
+    summary["preset"] = {"name": args.preset, "chosen_from_log": bool(getattr(args, "preset_note", None))}
     summary["navigated_span_s"] = [float(traj.t_s[0]), float(traj.t_s[-1])]
     summary["segments"] = [seg.as_dict() for seg in segments]
     print(format_summary(summary), file=out)
@@ -348,6 +354,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--causal", action="store_true", help="use past samples only (what the streaming navigator computes)"
     )
     add_preset_option(p)
+    add_no_static_options(p)
     _add_input_options(p)
     p.set_defaults(func=_cmd_run)
 
@@ -418,11 +425,15 @@ def build_parser() -> argparse.ArgumentParser:
     add_truth_options(p)
     _add_gap_option(p)
     add_preset_option(p)
+    add_no_static_options(p)
     p.add_argument("-o", "--output", metavar="DIR", help="write error plots (or the suite's table) into DIR")
     _add_input_options(p)
     p.set_defaults(func=_cmd_evaluate)
     add_compare_parser(
-        sub, options=(_add_gap_option, add_preset_option, _add_input_options), read=_read, navigate=_navigate
+        sub,
+        options=(_add_gap_option, add_preset_option, add_no_static_options, _add_input_options),
+        read=_read,
+        navigate=_navigate,
     )
 
     p = sub.add_parser(

@@ -275,10 +275,12 @@ def preset_settings(args: argparse.Namespace, log: Any) -> Any:
 
 
 def print_preset_note(args: argparse.Namespace, out: TextIO) -> None:
-    """The line saying which preset :func:`preset_settings` chose and why (none when forced)."""
-    note = getattr(args, "preset_note", None)
-    if note:
-        print(note, file=out)
+    """The lines saying which preset :func:`preset_settings` chose and why (none when forced) and
+    what :func:`no_static_setup` assumed."""
+    for name in ("preset_note", "static_note"):
+        note = getattr(args, name, None)
+        if note:
+            print(note, file=out)
 
 
 def add_truth_options(p: argparse.ArgumentParser) -> None:
@@ -295,3 +297,67 @@ def add_truth_options(p: argparse.ArgumentParser) -> None:
         metavar="START:END",
         help="for an IMU log: static period, s in the log's clock (+START:+END from the log start)",
     )
+
+
+#: Prior std of the gyro bias when nothing measured it (``--no-static``): a MEMS turn-on bias.
+NO_STATIC_GYRO_BIAS_STD_RADPS = 0.01
+
+
+def add_no_static_options(p: argparse.ArgumentParser) -> None:
+    """``--no-static``, ``--level-s`` and ``--imu-yaml`` (:func:`no_static_setup`)."""
+    p.add_argument(
+        "--no-static",
+        action="store_true",
+        help="the log does not start at rest (a flight): no calibration; gyro bias 0 (prior std "
+        f"{NO_STATIC_GYRO_BIAS_STD_RADPS:g} rad/s), roll/pitch levelled over the first --level-s seconds, "
+        "standard gravity; nothing bounds the drift until the body rests",
+    )
+    p.add_argument(
+        "--level-s",
+        type=positive_float,
+        default=1.0,
+        metavar="SECONDS",
+        help="with --no-static: the window whose mean specific force gives roll and pitch (default 1 s)",
+    )
+    p.add_argument(
+        "--imu-yaml",
+        metavar="FILE",
+        help="sensor noise from a Kalibr imu.yaml (e.g. from 'imunav noise'): the error-state filter's "
+        "densities and random walks, and the noise --no-static assumes",
+    )
+
+
+def no_static_setup(args: argparse.Namespace, settings: Any) -> tuple[Any, Callable[[ImuLog], Any] | None]:
+    """The settings with ``--imu-yaml`` applied, and with ``--no-static`` the calibration to use
+    per navigated part (:func:`imunav.calibrate.assumed_calibration`), else None. Sets
+    ``args.static_note`` (what was assumed) for the command to print."""
+    from dataclasses import replace
+
+    path = getattr(args, "imu_yaml", None)
+    if path:
+        from imunav.kalman.eskf import settings_from_kalibr
+        from imunav.noise import read_kalibr_yaml
+
+        if not Path(path).is_file():
+            raise SettingsError(f"--imu-yaml {path}: no such file")
+        settings = replace(settings, eskf=settings_from_kalibr(read_kalibr_yaml(path), settings.eskf))
+        settings = replace(settings, eskf_noise="given")
+    if not getattr(args, "no_static", False):
+        return settings, None
+    if args.static is not None:
+        raise SettingsError("--no-static and --static exclude each other: is there a static period or not?")
+    from imunav.calibrate import assumed_calibration
+    from imunav.frames import STANDARD_GRAVITY_MPS2
+
+    es = settings.eskf
+    bias_std = es.gyro_bias_std_radps or NO_STATIC_GYRO_BIAS_STD_RADPS
+    settings = replace(settings, eskf=replace(es, gyro_bias_std_radps=bias_std), eskf_noise="given")
+    gyro_n, accel_n = es.gyro_noise_radps_per_sqrt_hz, es.accel_noise_mps2_per_sqrt_hz
+    level_s = float(args.level_s)
+    noise = f"from {path}" if path else "MEMS-class defaults"
+    args.static_note = (
+        f"static     none (--no-static): gyro bias 0 (prior std {bias_std:g} rad/s), roll/pitch levelled "
+        f"over the first {level_s:g} s, gravity {STANDARD_GRAVITY_MPS2}, noise {noise}: "
+        "nothing bounds the drift until the body rests"
+    )
+    return settings, lambda part: assumed_calibration(part, level_s, gyro_n, accel_n)

@@ -12,7 +12,7 @@ from collections.abc import Callable, Sequence
 from functools import partial
 from typing import Any, TextIO
 
-from imunav.cli_checks import add_truth_options, check_outputs
+from imunav.cli_checks import add_truth_options, check_outputs, print_preset_note
 from imunav.methods import METHODS
 
 #: cli's ``_read(args)`` and ``_navigate(args, log, method) -> (trajectory, log navigated, segments)``.
@@ -40,9 +40,7 @@ def _cmd_compare(args: argparse.Namespace, out: TextIO, *, read: ReadFn, navigat
         alignment=args.alignment,
     )
     print(format_comparison(comparison), file=out)
-    note = getattr(args, "preset_note", None)
-    if note:
-        print(note, file=out)
+    print_preset_note(args, out)
     print(f"wrote      {png} and {js}", file=out)
     return 0
 

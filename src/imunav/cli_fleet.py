@@ -7,6 +7,7 @@ import sys
 from typing import Any, TextIO
 
 from imunav.methods import DEFAULT_METHOD, METHODS, PAPER_METHOD
+from imunav.presets import PRESETS
 
 # ---- batch (issue 12) -------------------------------------------------------------------------
 
@@ -56,7 +57,11 @@ def add_batch_parser(sub: Any) -> None:
         choices=(DEFAULT_METHOD, *METHODS),
         help=f"default {DEFAULT_METHOD} (eskf; kf-zvc with the foot preset)",
     )
-    p.add_argument("--preset", default="quad", choices=("quad", "foot"), help="settings preset (quad)")
+    p.add_argument(
+        "--preset",
+        choices=tuple(PRESETS),
+        help="settings preset (default: chosen per input from its motion, as 'imunav run')",
+    )
     p.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes (default 2)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="use the Dask cluster at ADDRESS (tcp://host:8786)")
     p.add_argument(
@@ -109,7 +114,9 @@ def add_live_parser(sub: Any) -> None:
         help="navigate a live MAVLink stream (HIGHRES_IMU / SCALED_IMU / RAW_IMU)",
         description="Run the streaming navigator on the IMU messages arriving on a MAVLink UDP port; show "
         "a live status line; append the trajectory to -o as it goes. Ends on Ctrl-C or after --duration. "
-        "The file written equals 'imunav run --causal' of the same messages saved as a tlog (--tlog).",
+        "The file written equals 'imunav run --causal --method M --preset P' (the same method and "
+        "preset: live cannot choose them from data it has not seen yet) of the same messages saved "
+        "as a tlog (--tlog).",
     )
     p.add_argument("--mavlink", required=True, metavar="udpin:HOST:PORT", help="where to listen")
     p.add_argument("-o", "--output", help="append the poses to this TUM file")
@@ -120,7 +127,7 @@ def add_live_parser(sub: Any) -> None:
         choices=("kf-zvc", "kf", "eskf"),
         help=f"streaming method (default {PAPER_METHOD}: 2 us per sample; eskf: tens of us)",
     )
-    p.add_argument("--preset", default="quad", choices=("quad", "foot"), help="settings preset (quad)")
+    p.add_argument("--preset", default="quad", choices=tuple(PRESETS), help="settings preset (quad)")
     p.add_argument("--imu-id", type=int, help="which IMU (default: the first one heard)")
     p.add_argument("--tlog", metavar="PATH", help="save the packets received as a MAVLink tlog")
     p.set_defaults(func=_cmd_live)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from imunav._types import FloatArray
-from imunav.kalman.eskf import eskf_filter, initial_state, settings_from_calibration
+from imunav.kalman.eskf import eskf_filter, gravity_of, initial_state, params_array, settings_from_calibration
 from imunav.kalman.eskf_kernels import REST_ACCEPTED, REST_FORCED
 from imunav.navstate import NavChunk
 from imunav.pipeline import detector_windows
@@ -49,6 +49,7 @@ class EskfStream:
         self._k = 0  # global index of the next sample
         self._run = np.zeros(1)  # the onset rule's run length
         self._filter = initial_state(calib, self._eskf)
+        self._params = params_array(self._eskf, gravity_of(calib, self._eskf))
         self._vp = validity_params(calib, s.validity)
         self._vs = validity_state()
         self._validity = s.validity
@@ -61,7 +62,9 @@ class EskfStream:
         candidate = np.empty(m, dtype=np.bool_)
         onset_chunk_kernel(raw, self._min_len, self._k, self._cal_hi, self._run, candidate)
         self._k += m
-        out = eskf_filter(t_s, gyro_b, accel_b, candidate, self._calib, self._eskf, state=self._filter)
+        out = eskf_filter(
+            t_s, gyro_b, accel_b, candidate, self._calib, self._eskf, state=self._filter, params=self._params
+        )
         self._filter = out.state
         accepted = (out.rest_flag == REST_ACCEPTED) | (out.rest_flag == REST_FORCED)
         unaided, budget = np.empty(m), np.empty((m, 3))

@@ -29,7 +29,8 @@ class NavState:
     unaided_s : float
         Time since the last rest update, s (:mod:`imunav.validity`).
     pos_std_m : (3,) m
-        Position standard deviation per world axis (the error budget of :mod:`imunav.validity`).
+        Position standard deviation per world axis (the error budget of :mod:`imunav.validity`;
+        for ``eskf`` the filter's covariance).
     valid : bool
         ``unaided_s <= ValiditySettings.max_unaided_s`` (False while calibrating).
     segment : int

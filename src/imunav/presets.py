@@ -18,6 +18,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from imunav.errors import SettingsError
+from imunav.frames import STANDARD_GRAVITY_MPS2
 from imunav.records import ImuLog
 from imunav.settings import NavSettings
 from imunav.stationary import StationarySettings
@@ -62,7 +63,7 @@ class GaitSettings:
     EuRoC, PX4, the ground robots and the simulated flights none.
     """
 
-    impact_mps2: float = 3.0 * 9.80665
+    impact_mps2: float = 3.0 * STANDARD_GRAVITY_MPS2
     min_spacing_s: float = 0.3
     min_impacts: int = 8
     cadence_per_s: tuple[float, float] = (0.3, 3.5)
@@ -104,7 +105,8 @@ def choose_preset(log: ImuLog, settings: GaitSettings = GaitSettings()) -> tuple
     g = float(np.median(force))
     stances = _stances(log, settings, dt, g)
     facts = (
-        f"{peaks.size} impacts above {settings.impact_mps2 / 9.80665:.1f} g ({cadence:.2f} per s), "
+        f"{peaks.size} impacts above {settings.impact_mps2 / STANDARD_GRAVITY_MPS2:.1f} g "
+        f"({cadence:.2f} per s), "
         f"{stances} stances of {settings.stance_s[0]:g}-{settings.stance_s[1]:g} s"
     )
     lo, hi = settings.cadence_per_s

@@ -197,7 +197,7 @@ class ReferenceEskf:
             else:
                 status = 2
                 self.counts["rejected"] += 1
-                self.rejected_s += block_t
+                self.rejected_s = self.rejected_s + block_t if still else 0.0
                 self.hold = None
         else:
             self.rejected_s = 0.0

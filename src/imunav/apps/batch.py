@@ -160,7 +160,7 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
     """
     from imunav import navigate, read, write
     from imunav.apps.summary import run_summary
-    from imunav.presets import get_preset
+    from imunav.presets import choose_preset, get_preset
     from imunav.writers import to_jsonable
 
     t0 = time.perf_counter()
@@ -173,8 +173,10 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ImuNavWarning)  # the readers keep them in meta["warnings"]
             log = read(job["path"])
-            settings = apply(get_preset(job["preset"]), override)
+            preset = job["preset"] or choose_preset(log)[0]  # no --preset: from the log, as `run`
+            settings = apply(get_preset(preset), override)
             traj = navigate(log, job["method"], settings, causal=job["causal"])
+        row["method"] = traj.method  # what "auto" resolved to
         summary = run_summary(log, traj)
         tmp = tum.with_name(f".{tum.name}.tmp{os.getpid()}.tum")
         write(traj, tmp)
@@ -296,7 +298,7 @@ class BatchResult:
 
 
 def _jobs(
-    paths: Sequence[Path], out: Path, method: str, preset: str, causal: bool, grid_: Sequence[Override]
+    paths: Sequence[Path], out: Path, method: str, preset: str | None, causal: bool, grid_: Sequence[Override]
 ) -> list[dict[str, Any]]:
     jobs = []
     for path, rel in zip(paths, relative_names(paths), strict=True):
@@ -392,7 +394,7 @@ def run_batch(
     out: str | Path,
     *,
     method: str = "auto",
-    preset: str = "quad",
+    preset: str | None = None,
     workers: int = 2,
     scheduler: str | None = None,
     sets: Sequence[str] = (),
@@ -408,7 +410,8 @@ def run_batch(
     out : path-like
         Output folder.
     method, preset : str
-        As ``imunav run --method/--preset``.
+        As ``imunav run --method/--preset`` (``preset`` None: chosen per input from its motion,
+        :func:`imunav.presets.choose_preset`; the table's method column says what ran).
     workers : int
         Worker processes of the LocalCluster (ignored with ``scheduler``).
     scheduler : str, optional
@@ -435,13 +438,13 @@ def run_batch(
     from imunav.methods import get_method, resolve_method
     from imunav.presets import get_preset
 
-    get_method(resolve_method(method, get_preset(preset).default_method))
+    get_method(resolve_method(method, get_preset(preset or "quad").default_method))
     if scheduler is None and workers < 1:
         raise SettingsError(f"--workers must be >= 1, got {workers}")
-    parsed = parse_sets(sets, get_preset(preset))
+    parsed = parse_sets(sets, get_preset(preset or "quad"))
     grid_ = grid(parsed)
     for point in grid_:
-        apply(get_preset(preset), point)  # a value the settings refuse is a usage error, now
+        apply(get_preset(preset or "quad"), point)  # a value the settings refuse is a usage error, now
     out = Path(out)
     jobs = _jobs(find_inputs(inputs), out, method, preset, causal, grid_)
     table = SummaryTable(out, [k for k, _ in parsed])

@@ -253,7 +253,7 @@ def run_live(
     duration_s : float, optional
         Stop after this many seconds of listening (default: until Ctrl-C).
     method, preset : str
-        The streaming methods (``kf-zvc``, ``kf``) and the settings preset.
+        A streaming method (``kf-zvc``, ``kf``, ``eskf``) and the settings preset.
     imu_id : int, optional
         Which IMU (as ``read(..., imu_id=)``); default the first one heard.
     tlog : path-like, optional

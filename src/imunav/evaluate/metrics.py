@@ -25,7 +25,7 @@ ACCURACY_MIN_DISPLACEMENT_M = 0.1
 MIN_PATH_LENGTH_M = 1e-3
 
 #: Times after the start at which ``as_dict`` reports the position error (``error_after_m``), s:
-#: a flight's error 10 s and 30 s after the first ground-truth time (issues 9 and 10).
+#: a flight's error 10 s and 30 s after the first sample common to ours and the truth (issues 9, 10).
 ERROR_AFTER_S: tuple[float, ...] = (10.0, 30.0)
 
 

@@ -116,8 +116,8 @@ def initial_state(calib: Calibration, settings: EskfSettings) -> EskfState:
     """State before the first sample: at the origin, at rest, levelled attitude, gyro bias mu_0.
 
     P0 (diagonal): position, velocity and yaw tiny; roll/pitch (ba_std^2 + mean(accel_var)/n) / g^2;
-    gyro bias var/n per axis; accelerometer bias ba_std^2. The rest updates on the static segment
-    then correlate tilt and accelerometer bias.
+    gyro bias var/n per axis (or ``gyro_bias_std_radps``^2); accelerometer bias ba_std^2. The rest
+    updates on the static segment then correlate tilt and accelerometer bias.
     """
     nom = np.zeros(NOM_SIZE)
     nom[N_QUAT : N_QUAT + 4] = euler_to_quat_wxyz(calib.euler0_rad)
@@ -129,7 +129,10 @@ def initial_state(calib: Calibration, settings: EskfSettings) -> EskfState:
     diag = np.empty(ERR_SIZE)
     diag[X_POS : X_ATT + 3] = _TINY_STD**2  # position, velocity, yaw
     diag[X_ATT : X_ATT + 2] = tilt_var
-    diag[X_BG : X_BG + 3] = np.maximum(calib.gyro_var_b / calib.n_samples, _TINY_STD**2)
+    if settings.gyro_bias_std_radps is None:
+        diag[X_BG : X_BG + 3] = np.maximum(calib.gyro_var_b / calib.n_samples, _TINY_STD**2)
+    else:
+        diag[X_BG : X_BG + 3] = settings.gyro_bias_std_radps**2
     diag[X_BA : X_BA + 3] = max(settings.accel_bias_std_mps2**2, _TINY_STD**2)
     cov[C_P] = np.diag(diag)
     return EskfState(nom, cov)
@@ -220,16 +223,18 @@ def eskf_filter(
     settings: EskfSettings = DEFAULT_SETTINGS,
     *,
     state: EskfState | None = None,
+    params: FloatArray | None = None,
 ) -> EskfOutput:
     """Run the causal filter over raw readings (n, 3) with a rest-candidate mask (n,).
 
     ``state`` (from a previous call's ``output.state``) continues a log chunk by chunk with the
-    same numbers as one call; it is not modified (a copy is advanced).
+    same numbers as one call; it is not modified (a copy is advanced). ``params``: the settings'
+    :func:`params_array`, when the caller keeps it between chunks (it costs ~0.2 ms to build).
     """
     st = initial_state(calib, settings) if state is None else state.copy()
-    out, _store = _run(
-        t_s, gyro_b, accel_b, rest_candidate, params_array(settings, gravity_of(calib, settings)), st, 0
-    )
+    if params is None:
+        params = params_array(settings, gravity_of(calib, settings))
+    out, _store = _run(t_s, gyro_b, accel_b, rest_candidate, params, st, 0)
     return out
 
 

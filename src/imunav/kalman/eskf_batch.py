@@ -122,8 +122,8 @@ def eskf_epoch_updates(
                 nom, cov, mfx, mfy, mfz, g, r_grav + params[P_STILL_FLOOR_VAR], -1.0, False
             )
             still = nis_rate <= params[P_GATE_REST] and nis_grav <= params[P_GATE_REST]
-        # forcing overrules the velocity gate only (the filter underestimated its drift), never
-        # a candidate whose rate or specific force contradicts rest
+        # forcing overrules the velocity gate (the filter underestimated its drift; the other rest
+        # updates of a forced block are forced too), never a candidate that is not still
         force = still and nom[N_REJECTED_S] >= params[P_FORCE_AFTER_S]
         if still:
             ok, nis = eskf_update_zero_velocity(nom, cov, params[P_ZUPT_VAR], params[P_GATE_REST], force)
@@ -169,7 +169,9 @@ def eskf_epoch_updates(
         else:
             status = REST_REJECTED
             nom[N_REST_REJECTED] += 1.0
-            nom[N_REJECTED_S] += block_t
+            # the forcing timer counts still blocks the velocity gate refused; one that is not
+            # still interrupts the run (else a steady acceleration would arm it)
+            nom[N_REJECTED_S] = nom[N_REJECTED_S] + block_t if still else 0.0
             nom[N_HOLD_ACTIVE] = 0.0
     else:
         nom[N_REJECTED_S] = 0.0

@@ -72,6 +72,9 @@ class EskfSettings:
     still_test : bool, still_floor_mps2 : float
         Test a candidate's rate and specific force against the state first (False: the velocity
         gate alone decides); the floor is added in quadrature to that test's specific-force noise.
+    gyro_bias_std_radps : float or None
+        Prior std of the initial gyro bias; None: the static period's (noise variance / n). Give
+        it when there was no static period (CLI ``--no-static``: 0.01 rad/s, a MEMS turn-on bias).
     gyro_scale_std : float
         Gyro scale-factor (and axis misalignment) uncertainty k: attitude noise k^2 per radian
         turned (MEMS: 0.2-1 %). Off (0) by default: on the PX4 bench log (hand-rotated) 0.005
@@ -113,6 +116,7 @@ class EskfSettings:
     still_test: bool = True
     still_floor_mps2: float = 0.0
     gyro_scale_std: float = 0.0
+    gyro_bias_std_radps: float | None = None
 
     def __post_init__(self) -> None:
         for name in (
@@ -145,6 +149,12 @@ class EskfSettings:
                 raise SettingsError(f"{name} must be in (0, 1), got {value!r}")
         if self.gravity_mps2 is not None and not 5.0 < self.gravity_mps2 < 15.0:
             raise SettingsError(f"gravity_mps2 must be a gravity in m/s^2 (5..15), got {self.gravity_mps2!r}")
+        if self.gyro_bias_std_radps is not None and not (
+            math.isfinite(self.gyro_bias_std_radps) and self.gyro_bias_std_radps > 0.0
+        ):
+            raise SettingsError(
+                f"gyro_bias_std_radps must be finite and > 0, got {self.gyro_bias_std_radps!r}"
+            )
         if not self.rest_force_after_s >= 0.0:
             raise SettingsError(f"rest_force_after_s must be >= 0, got {self.rest_force_after_s!r}")
 

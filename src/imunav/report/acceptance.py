@@ -167,15 +167,29 @@ def _check(name: str) -> Check:
     raise KeyError(f"unknown check {name!r}; known: {', '.join([*table, 'long-flight'])}")
 
 
-def simulate_case(check: Check, seed: int) -> tuple[ImuLog, GroundTruth]:
-    """The simulated log and truth of ``check`` for ``seed`` (MEMS errors, 100 or 200 Hz)."""
+def noise_only_errors() -> Any:
+    """The MEMS model's white noise and nothing else (no bias, drift, scale, misalignment,
+    mounting): what is left is the floor no IMU-only method can go below (``--noise-only``)."""
+    from imunav.sim import SensorErrors, TriadErrors
+
+    mems = SensorErrors()
+    return SensorErrors(
+        gyro=TriadErrors(noise_std=mems.gyro.noise_std),
+        accel=TriadErrors(noise_std=mems.accel.noise_std),
+        mounting_max_rad=0.0,
+    )
+
+
+def simulate_case(check: Check, seed: int, errors: Any = None) -> tuple[ImuLog, GroundTruth]:
+    """The simulated log and truth of ``check`` for ``seed`` (``errors``: MEMS by default; 100 or 200 Hz)."""
     from imunav.sim import SensorErrors, simulate
 
     rng = np.random.default_rng([seed, 7919])
     scenario, kwargs = check.draw(rng)
     rate = float(rng.choice([100.0, 200.0]))
     sampling: Any = check.sampling
-    return simulate(scenario, rate_hz=rate, errors=SensorErrors(), seed=seed, sampling=sampling, **kwargs)
+    errors = SensorErrors() if errors is None else errors
+    return simulate(scenario, rate_hz=rate, errors=errors, seed=seed, sampling=sampling, **kwargs)
 
 
 def run_check(
@@ -308,6 +322,7 @@ def run_acceptance(
     checks: Sequence[str] | None = None,
     fusion: bool = True,
     progress: Callable[[str], None] | None = None,
+    errors: Any = None,
 ) -> dict[str, Any]:
     """Scores of every method on every check over seeds 0 .. seeds-1; one simulation per (check, seed).
 
@@ -334,7 +349,7 @@ def run_acceptance(
         scored = [*methods, FUSION] if name == "long-flight" and fusion and _have_fusion() else list(methods)
         scores: dict[str, list[float]] = {m: [] for m in scored}
         for seed in range(seeds):
-            log, truth = simulate_case(check, seed)
+            log, truth = simulate_case(check, seed, errors)
             for method in methods:
                 try:
                     scores[method].append(check.score(navigate(log, method), truth))
@@ -443,6 +458,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", default="out/acceptance.json", help="where to write the JSON")
     parser.add_argument("--no-fusion", action="store_true", help="skip imufusion's AHRS")
     parser.add_argument("--variants", action="store_true", help="the settings-variant table (core checks)")
+    parser.add_argument("--noise-only", action="store_true", help="sensor white noise only: the noise floor")
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     t0 = time.perf_counter()
     if args.variants:
@@ -457,7 +473,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  done {name} ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
 
     result = run_acceptance(
-        args.seeds, methods, long_s=args.long_s, checks=checks, fusion=not args.no_fusion, progress=progress
+        args.seeds,
+        methods,
+        long_s=args.long_s,
+        checks=checks,
+        fusion=not args.no_fusion,
+        progress=progress,
+        errors=noise_only_errors() if args.noise_only else None,
     )
     elapsed = time.perf_counter() - t0
     print(f"Monte-Carlo acceptance, {args.seeds} seeds per check: median (90th percentile)\n")
