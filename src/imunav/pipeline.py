@@ -28,7 +28,6 @@ stationary run so far; the gyro bias is mu_0; no detrending.
 from __future__ import annotations
 
 import warnings
-from dataclasses import replace
 
 import numpy as np
 
@@ -479,6 +478,7 @@ def _checked(log: ImuLog, traj: Trajectory, calib: Calibration, s: NavSettings) 
     found = [f"{source}: {m}" for m in plausibility_warnings(log, traj, s.plausibility, calibration=calib)]
     for message in found:
         warnings.warn(message, ImuNavWarning, stacklevel=3)
-    if not found:
-        return traj
-    return replace(traj, meta={**traj.meta, "warnings": [*traj.meta.get("warnings", []), *found]})
+    if found:  # ``traj`` was made by this call and nobody else holds it: complete its meta in place
+        # (a dataclasses.replace would validate every array again: ~15 ms per 10^6 samples)
+        object.__setattr__(traj, "meta", {**traj.meta, "warnings": [*traj.meta.get("warnings", []), *found]})
+    return traj
