@@ -21,7 +21,7 @@ from imunav.errors import SettingsError
 from imunav.frames import STANDARD_GRAVITY_MPS2
 from imunav.records import ImuLog
 from imunav.settings import NavSettings
-from imunav.stationary import StationarySettings
+from imunav.stationary import StationarySettings, run_bounds
 from imunav.zvc import ZvcSettings
 
 PRESETS: dict[str, NavSettings] = {
@@ -83,8 +83,8 @@ def _stances(log: ImuLog, s: GaitSettings, dt: float, g: float) -> int:
     rate = np.linalg.norm(log.gyro_b_radps[: m * n], axis=1).reshape(m, n).mean(axis=1)
     force = np.linalg.norm(log.accel_b_mps2[: m * n], axis=1).reshape(m, n).mean(axis=1)
     quiet = (rate < s.quiet_rate_radps) & (np.abs(force - g) < s.quiet_accel_mps2)
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], quiet.astype(np.int8), [0]])))
-    lengths_s = (edges[1::2] - edges[0::2]) * n * dt
+    runs = run_bounds(quiet)
+    lengths_s = (runs[:, 1] - runs[:, 0]) * n * dt
     return int(np.count_nonzero((lengths_s >= s.stance_s[0]) & (lengths_s <= s.stance_s[1])))
 
 
