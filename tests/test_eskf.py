@@ -12,6 +12,7 @@ from scipy.spatial.transform import Rotation
 
 import imunav
 from imunav.calibrate import calibrate
+from imunav.drag import DragModel
 from imunav.errors import SettingsError
 from imunav.kalman.eskf import (
     EskfSettings,
@@ -61,7 +62,16 @@ def _random_log(seed: int, n: int, motion: float, p_switch: float) -> tuple:
     return calib, t, gyro, accel, rest
 
 
-@settings(max_examples=30, deadline=None)
+#: A rotor-drag model with every part non-trivial (tilted rotor frame, lever arm on every axis).
+_DRAG = DragModel(
+    drag_per_s=np.array([0.2, 0.12]),
+    rotor_axes_b=Rotation.from_rotvec([0.1, 0.3, -0.2]).as_matrix(),
+    lever_arm_b_m=np.array([0.02, -0.03, 0.1]),
+    drag_std_mps2=0.1,
+)
+
+
+@settings(max_examples=40, deadline=None)
 @given(
     seed=st.integers(0, 2**32 - 1),
     n=st.integers(2, 250),
@@ -74,6 +84,8 @@ def _random_log(seed: int, n: int, motion: float, p_switch: float) -> tuple:
     force_after_s=st.sampled_from([0.0, 0.2, np.inf]),
     still_test=st.booleans(),
     gyro_scale_std=st.sampled_from([0.0, 0.01]),
+    flight=st.sampled_from(["off", "drag", "vertical", "drag+vertical"]),
+    ground_switch_s=st.sampled_from([0.02, 0.1]),
 )
 def test_kernel_matches_numpy_oracle(
     seed: int,
@@ -87,6 +99,8 @@ def test_kernel_matches_numpy_oracle(
     force_after_s: float,
     still_test: bool,
     gyro_scale_std: float,
+    flight: str,
+    ground_switch_s: float,
 ) -> None:
     calib, t, gyro, accel, rest = _random_log(seed, n, motion, p_switch)
     s = EskfSettings(
@@ -98,6 +112,9 @@ def test_kernel_matches_numpy_oracle(
         zero_rate=zero_rate,
         rest_force_after_s=force_after_s,
         accel_rejection_mps2=0.5,
+        drag=_DRAG if "drag" in flight else None,
+        vertical_prior_mps=0.3 if "vertical" in flight else None,
+        ground_switch_s=ground_switch_s,
     )
     ref = eskf_reference(t, gyro, accel, rest, initial_state(calib, s), s, calib.gravity_mps2)
     out = eskf_filter(t, gyro, accel, rest, calib, s)
@@ -117,6 +134,8 @@ def test_kernel_matches_numpy_oracle(
     got = [c[k] for k in ("rest_accepted", "rest_rejected", "rest_forced", "aux_rejected")]
     got += [c["motion_gravity_accepted"], c["motion_gravity_rejected"], c["still_rejected"]]
     np.testing.assert_array_equal(got, ref["counts"])
+    keys = ("takeoffs", "landings", "drag_accepted", "drag_rejected", "vertical_prior_updates")
+    np.testing.assert_array_equal([c[k] for k in keys], ref["flight"])
     # invariants: P symmetric positive semi-definite, unit quaternion
     P = out.state.cov[C_P]
     np.testing.assert_array_equal(P, P.T)

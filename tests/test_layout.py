@@ -53,6 +53,8 @@ LAYERS: tuple[tuple[str, frozenset[str]], ...] = (
                 "noise",
                 "validity",
                 "plausibility",
+                "drag",
+                "dragfit",
             }
         ),
     ),
@@ -61,7 +63,7 @@ LAYERS: tuple[tuple[str, frozenset[str]], ...] = (
     ("evaluation", frozenset({"evaluate"})),
     ("public API", frozenset({"imunav"})),
     ("report+apps", frozenset({"report", "apps", "warmup"})),
-    ("cli", frozenset({"cli", "cli_checks", "cli_fleet", "cli_compare"})),
+    ("cli", frozenset({"cli", "cli_checks", "cli_fleet", "cli_compare", "cli_drag"})),
 )
 
 #: Modules ``import imunav`` must not load: heavy or optional, imported inside the functions that

@@ -71,13 +71,15 @@ def test_csv_validity_columns(tmp_path: Path) -> None:
     assert traj.valid is not None
     path = write(traj, tmp_path / "traj.csv")
     lines = path.read_text().splitlines()
-    assert lines[0] == CSV_HEADER + ",unaided_s,pos_std_m,valid"
+    assert traj.vel_std_mps is not None  # the default method, eskf, has a velocity covariance
+    assert lines[0] == CSV_HEADER + ",unaided_s,pos_std_m,valid,vel_std_mps"
     table = np.loadtxt(path, delimiter=",", skiprows=1)
     np.testing.assert_array_equal(table[:, 10], traj.stationary)
     np.testing.assert_array_equal(table[:, 11], traj.unaided_s)
     np.testing.assert_allclose(table[:, 12], np.linalg.norm(traj.pos_std_m, axis=1), rtol=1e-15)
     np.testing.assert_array_equal(table[:, 13], traj.valid)
-    assert {line.rsplit(",", 1)[1] for line in lines[1:]} == {"0", "1"}
+    np.testing.assert_allclose(table[:, 14], np.linalg.norm(traj.vel_std_mps, axis=1), rtol=1e-15)
+    assert {line.split(",")[13] for line in lines[1:]} == {"0", "1"}
     assert read_truth(path).pos_w_m.shape == traj.pos_w_m.shape  # still reads as a trajectory
 
 

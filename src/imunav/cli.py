@@ -26,14 +26,13 @@ from imunav.cli_checks import (
     print_preset_note,
 )
 from imunav.cli_compare import add_compare_parser
+from imunav.cli_drag import add_calibrate_drag_parser
 from imunav.cli_fleet import add_batch_parser, add_live_parser
 from imunav.errors import ImuNavError, ImuNavWarning, SettingsError
 from imunav.gaps import MAX_GAP_PERIODS
 from imunav.methods import DEFAULT_METHOD, METHODS
 
 EXIT_BAD_INPUT = 2
-
-_parse_static = parse_static  # START:END or +START:+END (from the log start), seconds
 
 
 def _static_s(arg: StaticArg | None, log: Any) -> tuple[float, float] | None:
@@ -345,7 +344,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--summary", metavar="JSON", help="write the run summary as JSON")
     p.add_argument(
         "--static",
-        type=_parse_static,
+        type=parse_static,
         metavar="START:END",
         help="static period to calibrate from, seconds in the log's clock, or +START:+END from its start",
     )
@@ -397,7 +396,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="DIR", help="write allan_gyro.png and allan_accel.png into DIR")
     p.add_argument(
         "--static",
-        type=_parse_static,
+        type=parse_static,
         metavar="START:END",
         help="use only this part of the log, s from its start",
     )
@@ -460,6 +459,7 @@ def build_parser() -> argparse.ArgumentParser:
         "-o", "--output", default="out/demo", metavar="DIR", help="output folder (default out/demo)"
     )
     p.set_defaults(func=_cmd_demo)
+    add_calibrate_drag_parser(sub, options=(_add_input_options,), read=_read)
     add_batch_parser(sub)
     add_live_parser(sub)
     return parser

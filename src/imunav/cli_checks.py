@@ -304,7 +304,8 @@ NO_STATIC_GYRO_BIAS_STD_RADPS = 0.01
 
 
 def add_no_static_options(p: argparse.ArgumentParser) -> None:
-    """``--no-static``, ``--level-s`` and ``--imu-yaml`` (:func:`no_static_setup`)."""
+    """``--no-static``, ``--level-s``, ``--imu-yaml``, ``--drag`` and ``--vertical-prior``
+    (:func:`no_static_setup`)."""
     p.add_argument(
         "--no-static",
         action="store_true",
@@ -325,14 +326,57 @@ def add_no_static_options(p: argparse.ArgumentParser) -> None:
         help="sensor noise from a Kalibr imu.yaml (e.g. from 'imunav noise'): the error-state filter's "
         "densities and random walks, and the noise --no-static assumes",
     )
+    p.add_argument(
+        "--drag",
+        metavar="FILE",
+        help="rotor-drag aiding in flight for a multirotor (error-state filter): the drag.yaml of "
+        "'imunav calibrate-drag'",
+    )
+    p.add_argument(
+        "--vertical-prior",
+        type=positive_float,
+        metavar="SIGMA_MPS",
+        help="in flight, the vertical speed is 0 within SIGMA m/s (error-state filter; indoor flights)",
+    )
+
+
+#: Methods the flight aiding (--drag, --vertical-prior) applies to: those with the error-state filter.
+_FLIGHT_AIDED_METHODS = ("eskf", "auto", "all")
+
+
+def flight_aiding_setup(args: argparse.Namespace, settings: Any) -> Any:
+    """The settings with ``--drag`` / ``--vertical-prior`` applied to the error-state filter."""
+    from dataclasses import replace
+
+    drag_path = getattr(args, "drag", None)
+    sigma = getattr(args, "vertical_prior", None)
+    if drag_path is None and sigma is None:
+        return settings
+    method = getattr(args, "method", None) or "auto"
+    if method not in _FLIGHT_AIDED_METHODS:
+        raise SettingsError(
+            f"--drag and --vertical-prior need the error-state filter (--method eskf), not {method}"
+        )
+    es = settings.eskf
+    if drag_path is not None:
+        from imunav.drag import read_drag_yaml
+
+        if not Path(drag_path).is_file():
+            raise SettingsError(f"--drag {drag_path}: no such file")
+        es = replace(es, drag=read_drag_yaml(drag_path))
+    if sigma is not None:
+        es = replace(es, vertical_prior_mps=float(sigma))
+    return replace(settings, eskf=es, default_method="eskf")
 
 
 def no_static_setup(args: argparse.Namespace, settings: Any) -> tuple[Any, Callable[[ImuLog], Any] | None]:
-    """The settings with ``--imu-yaml`` applied, and with ``--no-static`` the calibration to use
+    """The settings with ``--imu-yaml`` and the flight aiding (:func:`flight_aiding_setup`)
+    applied, and with ``--no-static`` the calibration to use
     per navigated part (:func:`imunav.calibrate.assumed_calibration`), else None. Sets
     ``args.static_note`` (what was assumed) for the command to print."""
     from dataclasses import replace
 
+    settings = flight_aiding_setup(args, settings)
     path = getattr(args, "imu_yaml", None)
     if path:
         from imunav.kalman.eskf import settings_from_kalibr

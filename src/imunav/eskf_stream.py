@@ -5,7 +5,7 @@ Every piece carries its state between chunks, so any split of a log gives the nu
 :func:`imunav.stationary.detect_kernel`, then the onset rule,
 :func:`imunav.stationary.onset_chunk_kernel`), the filter (:func:`imunav.kalman.eskf.eskf_filter`,
 state in, state out; no smoother: that needs the future) and the validity clock on its accepted
-rest updates (:func:`imunav.validity.validity_kernel`).
+rest updates and drag-aided flight (:func:`imunav.validity.validity_kernel`).
 """
 
 from __future__ import annotations
@@ -13,8 +13,14 @@ from __future__ import annotations
 import numpy as np
 
 from imunav._types import FloatArray
-from imunav.kalman.eskf import eskf_filter, gravity_of, initial_state, params_array, settings_from_calibration
-from imunav.kalman.eskf_kernels import REST_ACCEPTED, REST_FORCED
+from imunav.kalman.eskf import (
+    eskf_filter,
+    gravity_of,
+    initial_state,
+    params_array,
+    rest_and_aided,
+    settings_from_calibration,
+)
 from imunav.navstate import NavChunk
 from imunav.pipeline import detector_windows
 from imunav.records import Calibration, ImuLog
@@ -66,9 +72,9 @@ class EskfStream:
             t_s, gyro_b, accel_b, candidate, self._calib, self._eskf, state=self._filter, params=self._params
         )
         self._filter = out.state
-        accepted = (out.rest_flag == REST_ACCEPTED) | (out.rest_flag == REST_FORCED)
+        accepted, aided = rest_and_aided(out.rest_flag)
         unaided, budget = np.empty(m), np.empty((m, 3))
-        validity_kernel(self._vp, 0, self._vs, 0, t_s, accepted, unaided, budget)
+        validity_kernel(self._vp, 0, self._vs, 0, t_s, aided, unaided, budget)
         return NavChunk(
             t_s,
             out.pos_w_m,

@@ -312,10 +312,15 @@ def _trajectory(
     )
 
 
-def _aiding(m: Method) -> str:
+def _aiding(m: Method, s: NavSettings | None = None) -> str:
     """What bounds the method's drift, for the summary."""
     if m.eskf:
-        return "error-state filter: gated rest updates (zero velocity and rate, gravity direction)"
+        text = "error-state filter: gated rest updates (zero velocity and rate, gravity direction)"
+        if s is not None and s.eskf.drag is not None:
+            text += "; in the air, rotor drag (horizontal velocity in the rotor plane)"
+        if s is not None and s.eskf.vertical_prior_mps is not None:
+            text += f"; in the air, a vertical-speed prior ({s.eskf.vertical_prior_mps:g} m/s)"
+        return text
     if m.zvc:
         return "rest updates: zero velocity and the tilt from gravity while stationary"
     return "none: inertial integration unaided since the end of calibration (drift grows without bound)"
@@ -362,7 +367,14 @@ def _eskf(
     ``intermediates``: the body rate and world acceleration less the filter's bias estimates
     (rate - bg; rot_wb (f - ba) - g), as the paper filters give theirs."""
     from imunav.frames import specific_force_to_world_accel
-    from imunav.kalman.eskf import EskfOutput, eskf_filter, eskf_smooth, gravity_of, settings_from_calibration
+    from imunav.kalman.eskf import (
+        EskfOutput,
+        eskf_filter,
+        eskf_smooth,
+        gravity_of,
+        rest_and_aided,
+        settings_from_calibration,
+    )
     from imunav.kalman.eskf_kernels import REST_ACCEPTED, REST_FORCED, REST_REJECTED
 
     es = s.eskf if s.eskf_noise == "given" else settings_from_calibration(calib, s.eskf)
@@ -371,14 +383,16 @@ def _eskf(
     res = eskf_filter(*args) if causal else eskf_smooth(*args)
     es_g = gravity_of(calib, es)
     flags = res.rest_flag if isinstance(res, EskfOutput) else res.filtered.rest_flag
-    accepted = (flags == REST_ACCEPTED) | (flags == REST_FORCED)
+    accepted, aided = rest_and_aided(flags)
     counts = {
         "candidates": int(np.count_nonzero(candidates)),
         "accepted": int(np.count_nonzero(flags == REST_ACCEPTED)),
         "forced": int(np.count_nonzero(flags == REST_FORCED)),
         "rejected": int(np.count_nonzero(flags == REST_REJECTED)),
     }
-    unaided, _budget = _unaided(log.t_s, accepted, calib, s)
+    state = res.state if isinstance(res, EskfOutput) else res.filtered.state
+    # in the air with drag aiding, the solution is aided as at rest: the filter's std says how well
+    unaided, _budget = _unaided(log.t_s, aided, calib, s)
     return Trajectory(
         t_s=log.t_s,
         pos_w_m=res.pos_w_m,
@@ -394,6 +408,7 @@ def _eskf(
             else None
         ),
         pos_std_m=res.pos_std_m,
+        vel_std_mps=res.vel_std_mps,
         unaided_s=unaided,
         valid=s.validity.valid(unaided),
         calibration=calib,
@@ -401,8 +416,9 @@ def _eskf(
             **log.meta,
             "method": m.name,
             "causal": causal,
-            "aiding": _aiding(m),
+            "aiding": _aiding(m, s),
             "rest_samples": counts,
+            "eskf_updates": state.counters(),
             "final_accel_bias_b_mps2": res.accel_bias_b_mps2[-1].tolist(),  # checked by plausibility
             "smoother": "filter only (causal)" if causal else "RTS smoother over the error-state filter",
         },

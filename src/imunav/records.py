@@ -273,11 +273,15 @@ class Trajectory:
         (``eskf``), else the strapdown error budget since the last rest update
         (:mod:`imunav.validity`).
     unaided_s : (n,), optional
-        Time since the last accepted rest update (the static period counts as one), s.
+        Time since the last accepted rest update (the static period counts as one), s; with
+        rotor-drag aiding (``eskf``), time since the solution was last aided (at rest, or in
+        the air with drag updates).
     valid : (n,) bool, optional
         ``unaided_s`` within ``ValiditySettings.max_unaided_s``: where the solution can be trusted.
     calibration : Calibration, optional
     meta : mapping
+    vel_std_mps : (n, 3), optional
+        Velocity standard deviation per world axis, m/s: the error-state filter's covariance.
     """
 
     t_s: FloatArray
@@ -295,6 +299,7 @@ class Trajectory:
     valid: BoolArray | None = None
     calibration: Calibration | None = None
     meta: Mapping[str, Any] = field(default_factory=dict)
+    vel_std_mps: FloatArray | None = None
 
     def __post_init__(self) -> None:
         t_s = as_time_series("t_s", self.t_s)
@@ -308,6 +313,7 @@ class Trajectory:
             "compensated_rate_b_radps",
             "compensated_accel_w_mps2",
             "pos_std_m",
+            "vel_std_mps",
         ):
             if getattr(self, name) is not None:
                 object.__setattr__(self, name, as_vector_series(name, getattr(self, name), n))
@@ -386,6 +392,17 @@ class GroundTruth:
 
     def __len__(self) -> int:
         return int(self.t_s.size)
+
+    def velocity_at(self, t_s: FloatArray) -> FloatArray:
+        """World velocity (m, 3) at ``t_s``, m/s, truth frame: its own, interpolated, else central
+        differences of the positions (20 Hz Vicon poses: ~1-2 cm/s of noise)."""
+        if self.vel_w_mps is not None:
+            v = self.vel_w_mps
+        elif self.t_s.size >= 3:
+            v = np.gradient(self.pos_w_m, self.t_s, axis=0)
+        else:
+            v = np.broadcast_to(np.diff(self.pos_w_m, axis=0) / np.diff(self.t_s)[:, None], (2, 3))
+        return np.stack([np.interp(t_s, self.t_s, v[:, k]) for k in range(3)], axis=1)
 
     @property
     def euler_rad(self) -> FloatArray | None:

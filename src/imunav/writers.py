@@ -114,19 +114,25 @@ def write_csv(traj: Trajectory, path: str | Path) -> Path:
 
     Then, where the trajectory has them (every ``navigate`` result), the validity columns
     ``unaided_s,pos_std_m,valid``: time since the last rest update, the 3-D position standard
-    deviation (root sum of the three axes' variances), and the valid flag (0/1).
+    deviation (root sum of the three axes' variances), and the valid flag (0/1); then, where the
+    trajectory has it (the error-state filter), ``vel_std_mps`` (the same for the velocity).
     """
     validity = traj.unaided_s is not None and traj.pos_std_m is not None and traj.valid is not None
+    vel_std = validity and traj.vel_std_mps is not None
 
     def rows(sl: slice) -> tuple[NDArray[np.float64], tuple[int, ...]]:
         cols = [traj.t_s[sl], traj.pos_w_m[sl], traj.vel_w_mps[sl], traj.euler_rad[sl], traj.stationary[sl]]
         if validity:
             std = np.sqrt(np.sum(np.square(traj.pos_std_m[sl]), axis=1))  # type: ignore[index]
             cols += [traj.unaided_s[sl], std, traj.valid[sl]]  # type: ignore[index]
+            if vel_std:
+                cols.append(np.sqrt(np.sum(np.square(traj.vel_std_mps[sl]), axis=1)))  # type: ignore[index]
             return np.column_stack(cols), (10, 13)
         return np.column_stack(cols), (10,)
 
-    header = CSV_HEADER + (",unaided_s,pos_std_m,valid" if validity else "")
+    header = (
+        CSV_HEADER + (",unaided_s,pos_std_m,valid" if validity else "") + (",vel_std_mps" if vel_std else "")
+    )
     return _stream(Path(path), len(traj), rows, ",", header=header)
 
 

@@ -46,13 +46,24 @@ class ReferenceEskf:
     t_epoch: float = 0.0
     Phi: np.ndarray = field(default_factory=lambda: np.eye(15))
     Qs: np.ndarray = field(default_factory=lambda: np.zeros(15))
-    block: list[tuple[float, np.ndarray, np.ndarray, bool]] = field(default_factory=list)
+    block: list[tuple[float, np.ndarray, np.ndarray, bool, np.ndarray]] = field(default_factory=list)
     status: int = 0
     rejected_s: float = 0.0
     hold: np.ndarray | None = None
     counts: dict[str, int] = field(
         default_factory=lambda: dict.fromkeys(
             ("accepted", "rejected", "forced", "aux_rejected", "grav_ok", "grav_no", "still_rejected"), 0
+        )
+    )
+    # flight phase and drag aiding (imunav.kalman.eskf_aiding)
+    airborne: bool = False
+    motion_s: float = 0.0
+    rest_run_s: float = 0.0
+    drag_rejected_s: float = 0.0
+    prev_rate: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    flight: dict[str, int] = field(
+        default_factory=lambda: dict.fromkeys(
+            ("takeoffs", "landings", "drag_accepted", "drag_rejected", "vertical_prior_updates"), 0
         )
     )
 
@@ -82,13 +93,12 @@ class ReferenceEskf:
     # --- prediction
     def predict(self, t: float, gyro: np.ndarray, accel: np.ndarray, cand: bool) -> bool:
         if self.t_prev is None:
-            self.block.append((0.0, gyro, accel, cand))
+            self.block.append((0.0, gyro, accel, cand, self.v.copy()))
             self.t_prev = t
             self.t_epoch = t
             return False
         dt = t - self.t_prev
         self.t_prev = t
-        self.block.append((dt, gyro, accel, cand))
         w = gyro - self.bg
         f = accel - self.ba
         rot_mid = self.rot * Rotation.from_rotvec(0.5 * w * dt)
@@ -98,6 +108,7 @@ class ReferenceEskf:
         v1 = self.v + (f_w - np.array([0.0, 0.0, self.gravity])) * dt
         self.p = self.p + 0.5 * (self.v + v1) * dt
         self.v = v1
+        self.block.append((dt, gyro, accel, cand, v1.copy()))
         A = -skew(f_w)
         Phi_k = np.eye(15)
         Phi_k[0:3, 3:6] = dt * I3
@@ -134,12 +145,94 @@ class ReferenceEskf:
         dx = K @ y
         self.P = self.P - K @ H @ self.P
         self.P = 0.5 * (self.P + self.P.T)
+        self._inject(dx)
+        return True, nis
+
+    def update_restricted(
+        self, H: np.ndarray, y: np.ndarray, r: float, gate: float, force: bool, thrust_b: np.ndarray | None
+    ) -> tuple[bool, float]:
+        """m-D update, R = r I; with ``thrust_b`` the gain is kept off vertical position and velocity
+        and off the accelerometer bias along thrust_b; Joseph-form covariance."""
+        S = H @ self.P @ H.T + r * np.eye(H.shape[0])
+        nis = float(y @ np.linalg.solve(S, y))
+        if not (force or nis <= gate):
+            return False, nis
+        K = self.P @ H.T @ np.linalg.inv(S)
+        if thrust_b is not None:
+            K[2, :] = 0.0
+            K[5, :] = 0.0
+            K[12:15, :] -= np.outer(thrust_b, thrust_b @ K[12:15, :])
+        A = np.eye(15) - K @ H
+        self.P = A @ self.P @ A.T + r * K @ K.T
+        self.P = 0.5 * (self.P + self.P.T)
+        self._inject(K @ y)
+        return True, nis
+
+    def _inject(self, dx: np.ndarray) -> None:
         self.p = self.p + dx[0:3]
         self.v = self.v + dx[3:6]
         self.rot = Rotation.from_rotvec(dx[6:9]) * self.rot
         self.bg = self.bg + dx[9:12]
         self.ba = self.ba + dx[12:15]
-        return True, nis
+
+    def drag_update(
+        self, g_mean: np.ndarray, f_mean: np.ndarray, v_mean: np.ndarray, block_t: float, force: bool
+    ) -> bool:
+        drag = self.settings.drag
+        assert drag is not None
+        w = g_mean - self.bg
+        alpha = (w - self.prev_rate) / block_t
+        arm = drag.lever_arm_b_m
+        f_cm = f_mean - self.ba - (np.cross(alpha, arm) + np.cross(w, np.cross(w, arm)))
+        R = self.rot.as_matrix()
+        v_b = R.T @ v_mean - np.cross(w, arm)
+        U = drag.rotor_axes_b.T[0:2]  # rotor x, y axes in the IMU frame (rows)
+        mu = drag.drag_per_s
+        y = U @ f_cm + mu * (U @ v_b)
+        W = (R @ U.T).T  # the same axes in the world frame
+        H = np.zeros((2, 15))
+        H[:, 3:6] = -mu[:, None] * W
+        H[:, 6:9] = -mu[:, None] * np.cross(W, v_mean)
+        H[:, 12:15] = U
+        self.prev_rate = w
+        r = drag.drag_std_mps2**2 + self.settings.accel_noise_mps2_per_sqrt_hz**2 / block_t
+        gate = float(chi2.ppf(self.settings.drag_gate_probability, 2))
+        return self.update_restricted(H, y, r, gate, force, drag.rotor_axes_b[:, 2])[0]
+
+    def flight_aiding(
+        self, rest_applied: bool, g_mean: np.ndarray, f_mean: np.ndarray, v_mean: np.ndarray, block_t: float
+    ) -> None:
+        s = self.settings
+        if rest_applied:
+            self.rest_run_s += block_t
+            self.motion_s = 0.0
+        else:
+            self.motion_s += block_t
+            self.rest_run_s = 0.0
+        if not self.airborne and self.motion_s >= s.ground_switch_s:
+            self.airborne = True
+            self.flight["takeoffs"] += 1
+        elif self.airborne and self.rest_run_s >= s.ground_switch_s:
+            self.airborne = False
+            self.flight["landings"] += 1
+        aiding = self.airborne and not rest_applied and block_t > 0
+        if s.drag is not None:
+            if aiding:
+                force = self.drag_rejected_s >= s.rest_force_after_s
+                if self.drag_update(g_mean, f_mean, v_mean, block_t, force):
+                    self.flight["drag_accepted"] += 1
+                    self.drag_rejected_s = 0.0
+                else:
+                    self.flight["drag_rejected"] += 1
+                    self.drag_rejected_s += block_t
+            else:
+                self.prev_rate = g_mean - self.bg
+                self.drag_rejected_s = 0.0
+        if s.vertical_prior_mps is not None and aiding:
+            H = np.zeros((1, 15))
+            H[0, 5] = 1.0
+            self.update_restricted(H, -self.v[2:3], s.vertical_prior_mps**2 / block_t, np.inf, True, None)
+            self.flight["vertical_prior_updates"] += 1
 
     def _h(self, col: int) -> np.ndarray:
         H = np.zeros((3, 15))
@@ -203,9 +296,13 @@ class ReferenceEskf:
             self.rejected_s = 0.0
             self.hold = None
             near_g = abs(np.linalg.norm(f_mean) - self.gravity) <= s.accel_rejection_mps2
-            if n_rest == 0 and s.motion_gravity and near_g:
+            drag_air = s.drag is not None and self.airborne
+            if n_rest == 0 and s.motion_gravity and near_g and not drag_air:
                 ok = self.gravity_update(f_mean, s.gravity_motion_std_mps2**2, gate_motion, False)[0]
                 self.counts["grav_ok" if ok else "grav_no"] += 1
+        if n > 0:
+            v_mean = np.mean([b[4] for b in self.block], axis=0)
+            self.flight_aiding(status in (1, 3), g_mean, f_mean, v_mean, block_t)
         self.status = status
         self.block = []
         return status
@@ -240,7 +337,8 @@ def eskf_reference(
         if ref.predict(t_s[k], gyro_b[k], accel_b[k], cand):
             ref.propagate()
             status = ref.epoch()
-        out["flag"][k] = 0 if not cand else (4 if status == 0 else status)
+        no_flag = 5 if settings.drag is not None and ref.airborne else 0
+        out["flag"][k] = no_flag if not cand else (4 if status == 0 else status)
         out["pos"][k] = ref.p
         out["vel"][k] = ref.v
         out["rot"][k] = ref.rot.as_matrix()
@@ -253,4 +351,5 @@ def eskf_reference(
         [ref.counts[k] for k in ("accepted", "rejected", "forced", "aux_rejected", "grav_ok", "grav_no")]
         + [ref.counts["still_rejected"]]
     )
+    out["flight"] = np.array(list(ref.flight.values()))
     return out

@@ -22,6 +22,7 @@ import time
 import warnings
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, replace
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +41,7 @@ from imunav.apps.suite_table import (
 )
 from imunav.errors import CalibrationError, ImuNavWarning
 from imunav.evaluate import EvaluationReport, evaluate
+from imunav.readers import read, read_truth
 from imunav.records import GroundTruth, ImuLog, Trajectory
 from imunav.report.evaluation import plot_errors
 from imunav.settings import NavSettings
@@ -105,18 +107,21 @@ def _per_method(
     nav_kw: dict[str, Any] | None = None,
     fallback_kw: dict[str, Any] | None = None,
     fallback_note: str = "",
+    variants: Sequence[tuple[str, str, dict[str, Any]]] | None = None,
 ) -> Iterator[SuiteRow]:
-    """Navigate with each method and evaluate; a failure of one method fails only its row."""
-    for m in ctx.methods:
+    """Navigate with each method and evaluate; a failure of one method fails only its row.
+
+    ``variants``: (row label, method, navigate keywords) instead of ``ctx.methods`` with ``nav_kw``."""
+    for label, m, kw in variants or [(m, m, nav_kw or {}) for m in ctx.methods]:
         t0 = time.perf_counter()
         note = base.notes
         try:
             try:
-                traj = _navigate(log, m, **(nav_kw or {}))
+                traj = _navigate(log, m, **kw)
             except CalibrationError as err:
                 if fallback_kw is None:
                     raise
-                traj = _navigate(log, m, **fallback_kw)
+                traj = _navigate(log, m, **(kw | fallback_kw))
                 why = short_error(err).split(";")[0]
                 note = "; ".join(x for x in (note, f"{fallback_note} (automatic search: {why})") if x)
             metrics, rep, extra = work(traj)
@@ -125,15 +130,15 @@ def _per_method(
             if extra:
                 note = "; ".join(x for x in (note, extra) if x)
             if rep is not None and ctx.plots:
-                png = ctx.out_dir / "plots" / f"{base.dataset}_{m}.png"
+                png = ctx.out_dir / "plots" / f"{base.dataset}_{label}.png"
                 plot_errors(rep, png)
                 metrics["plot"] = str(png.relative_to(ctx.out_dir))
             yield replace(
-                base, method=m, status="ok", metrics=metrics, notes=note, seconds=time.perf_counter() - t0
+                base, method=label, status="ok", metrics=metrics, notes=note, seconds=time.perf_counter() - t0
             )
         except Exception as err:  # one dataset/method must never stop the suite
             yield replace(
-                base, method=m, status="failed", reason=short_error(err), seconds=time.perf_counter() - t0
+                base, method=label, status="failed", reason=short_error(err), seconds=time.perf_counter() - t0
             )
 
 
@@ -157,19 +162,6 @@ def _guarded(
 # --------------------------------------------------------------------------------------------------
 # datasets
 # --------------------------------------------------------------------------------------------------
-
-
-def _read(path: Path, **kw: Any) -> ImuLog:
-    from imunav.readers import read
-
-    return read(path, **kw)
-
-
-def _read_truth(path: Path) -> GroundTruth:
-    from imunav.readers import read_truth
-
-    truth: GroundTruth = read_truth(path)
-    return truth
 
 
 def _evaluated(
@@ -196,7 +188,7 @@ def _euroc(ctx: _Ctx, name: str, imu: Path, gt: Path, truth_note: str, notes: st
     if not imu.is_file() or not gt.is_file():
         yield from skipped_rows(name, name, ctx.methods, f"missing {imu} or {gt}")
         return
-    log, truth = _read(imu), _read_truth(gt)
+    log, truth = read(imu), read_truth(gt)
     if "state_groundtruth" in gt.name and truth.gyro_bias_b_radps is None:
         base = replace(base, notes=base.notes + "; the truth reader returned no b_w columns")
     yield from _per_method(ctx, base, log, _evaluated(truth), **_documented_static(log, EUROC_STATIC_S))
@@ -255,7 +247,7 @@ def _px4(ctx: _Ctx) -> Iterator[SuiteRow]:
     if not path.is_file():
         yield from skipped_rows(name, name, ctx.methods, f"missing {path}")
         return
-    log, truth = _read(path), read_px4_attitude_truth(path)
+    log, truth = read(path), read_px4_attitude_truth(path)
     bridged = {"settings": NavSettings(max_gap_periods=PX4_MAX_GAP_PERIODS)}
     yield from _per_method(ctx, base, log, _evaluated(truth), nav_kw=bridged)
 
@@ -305,7 +297,7 @@ def _xio(ctx: _Ctx) -> Iterator[SuiteRow]:
         def rows(path: Path = path, base: SuiteRow = base, label: str = label) -> Iterator[SuiteRow]:
             from imunav.presets import get_preset
 
-            log = _read(path)
+            log = read(path)
             foot = {"settings": replace(get_preset("foot"), max_gap_periods=XIO_MAX_GAP_PERIODS)}
             yield from _per_method(ctx, base, log, _loop_closure(label), nav_kw=foot)
 
@@ -356,8 +348,8 @@ def _ansfl(ctx: _Ctx) -> Iterator[SuiteRow]:
                 continue
 
             def rows(imu: Path = imu, gt: Path = gt, base: SuiteRow = base) -> Iterator[SuiteRow]:
-                log = _read(imu, time_units="s", gyro_units="deg/s", accel_units="m/s2")
-                truth = _read_truth(gt)
+                log = read(imu, time_units="s", gyro_units="deg/s", accel_units="m/s2")
+                truth = read_truth(gt)
                 kw = _ansfl_nav_kw(log)
                 yield from _per_method(
                     replace(ctx, plots=False),
@@ -398,7 +390,7 @@ def _bags(ctx: _Ctx) -> Iterator[SuiteRow]:
         def rows(path: Path = path, base: SuiteRow = base, topic: str = topic) -> Iterator[SuiteRow]:
             from imunav.readers.odometry import read_odometry_truth
 
-            log = _read(path, topic="/imu/data")
+            log = read(path, topic="/imu/data")
             truth = read_odometry_truth(path, topic)
             t0 = float(log.t_s[0])
             kw = _ansfl_nav_kw(log) | {"static": (t0, t0 + ANSFL_STATIC_S)}
@@ -415,10 +407,18 @@ def _bags(ctx: _Ctx) -> Iterator[SuiteRow]:
         yield from _guarded(ctx, name, name, rows)
 
 
+def _euroc_drag(ctx: _Ctx) -> Iterator[SuiteRow]:
+    from imunav.apps.suite_drag import euroc_drag_rows
+
+    rows = euroc_drag_rows(ctx.data_dir, partial(_per_method, ctx), _evaluated, ctx.methods)
+    yield from _guarded(ctx, "euroc_drag", "euroc_drag", lambda: rows)
+
+
 #: Dataset groups in table order; ``run_suite(only=...)`` selects by these keys.
 DATASETS: dict[str, Runner] = {
     "euroc_V1_01": _euroc_v101,
     "euroc_V1_02": _euroc_v102,
+    "euroc_drag": _euroc_drag,
     "px4_sample": _px4,
     "xio": _xio,
     "ansfl": _ansfl,

@@ -31,11 +31,16 @@ def run_summary(log: ImuLog, traj: Trajectory) -> dict[str, Any]:
     }
     if traj.meta.get("aiding"):
         out["aiding"] = traj.meta["aiding"]
+    updates = traj.meta.get("eskf_updates")
+    if updates and (updates.get("drag_accepted") or updates.get("drag_rejected") or updates.get("takeoffs")):
+        out["flight"] = {k: updates[k] for k in _FLIGHT_KEYS if k in updates}
     if traj.valid is not None and traj.unaided_s is not None:
         out["valid_share"] = float(np.mean(traj.valid))
         out["longest_unaided_s"] = float(np.max(traj.unaided_s))
     if traj.pos_std_m is not None:
         out["final_pos_std_m"] = float(np.sqrt(np.sum(np.square(traj.pos_std_m[-1]))))
+    if traj.vel_std_mps is not None:
+        out["final_vel_std_mps"] = float(np.sqrt(np.sum(np.square(traj.vel_std_mps[-1]))))
     if traj.calibration is not None:
         out["calibration"] = traj.calibration.as_dict()
     if traj.gyro_bias_b_radps is not None:
@@ -43,6 +48,10 @@ def run_summary(log: ImuLog, traj: Trajectory) -> dict[str, Any]:
     if traj.accel_bias_w_mps2 is not None:
         out["final_accel_bias_w_mps2"] = traj.accel_bias_w_mps2[-1].tolist()
     return out
+
+
+#: The error-state filter's flight counters the summary reports (``Trajectory.meta["eskf_updates"]``).
+_FLIGHT_KEYS = ("takeoffs", "landings", "drag_accepted", "drag_rejected", "vertical_prior_updates")
 
 
 def format_summary(summary: dict[str, Any]) -> str:
@@ -75,12 +84,24 @@ def format_summary(summary: dict[str, Any]) -> str:
     ]
     if "aiding" in summary:
         lines.append(f"aiding     {summary['aiding']}")
+    if "flight" in summary:
+        f = summary["flight"]
+        lines.append(
+            f"flight     {f.get('takeoffs', 0)} take-off(s), {f.get('landings', 0)} landing(s); drag updates "
+            f"{f.get('drag_accepted', 0)} accepted, {f.get('drag_rejected', 0)} rejected by the gate; "
+            f"vertical-speed prior {f.get('vertical_prior_updates', 0)} updates"
+        )
     if "valid_share" in summary:
         std = summary.get("final_pos_std_m")
         lines.append(
             f"validity   valid {100 * summary['valid_share']:.1f} % of the time; longest unaided "
             f"{summary['longest_unaided_s']:.2f} s"
             + (f"; final position std {std:.3g} m" if std is not None else "")
+            + (
+                f", velocity std {summary['final_vel_std_mps']:.3g} m/s"
+                if "final_vel_std_mps" in summary
+                else ""
+            )
         )
     if summary["gaps"]:
         lines.append(f"gaps       {len(summary['gaps'])} flagged (first at {summary['gaps'][0][0]:.3f} s)")

@@ -125,17 +125,6 @@ def drift_windows(
     return np.asarray(drift, dtype=np.float64)
 
 
-def _truth_velocity(truth: GroundTruth, t_s: FloatArray) -> FloatArray:
-    """Truth velocity (m, 3) at ``t_s``, truth frame: its own, else central differences of positions."""
-    if truth.vel_w_mps is not None:
-        v = truth.vel_w_mps
-    elif truth.t_s.size >= 3:
-        v = np.gradient(truth.pos_w_m, truth.t_s, axis=0)
-    else:
-        v = np.broadcast_to(np.diff(truth.pos_w_m, axis=0) / np.diff(truth.t_s)[:, None], (2, 3))
-    return np.stack([np.interp(t_s, truth.t_s, v[:, k]) for k in range(3)], axis=1)
-
-
 def _rms(x: FloatArray, axis: int | None = 0) -> FloatArray:
     return np.asarray(np.sqrt(np.mean(np.square(x), axis=axis)), dtype=np.float64)
 
@@ -171,6 +160,9 @@ class EvaluationReport:
         RMSE of the position error per world axis, m. ``ate_m`` is the RMSE of the 3-D error.
     att_rmse_deg : (3,) or None
         RMSE of the attitude error about world x, y, z ("roll", "pitch", "yaw"), deg.
+    vel_h_rmse_mps : float
+        RMSE of the horizontal velocity (norm of the x, y error), m/s; the truth's velocity is its
+        own or central differences of its positions (:meth:`GroundTruth.velocity_at`).
     tilt_rmse_deg, att_total_rmse_deg : float or None
         RMSE of the tilt error (sqrt(e_x^2 + e_y^2)) and of the whole error angle |e|, deg.
     final_att_err_deg : (3,) or None
@@ -199,6 +191,7 @@ class EvaluationReport:
     accuracy_pct: OptVec3
     pos_rmse_m: Vec3
     ate_m: float
+    vel_h_rmse_mps: float
     att_rmse_deg: Vec3 | None
     tilt_rmse_deg: float | None
     att_total_rmse_deg: float | None
@@ -252,6 +245,7 @@ class EvaluationReport:
             "accuracy_pct": list(self.accuracy_pct),
             "pos_rmse_m": list(self.pos_rmse_m),
             "ate_m": self.ate_m,
+            "vel_h_rmse_mps": self.vel_h_rmse_mps,
             "att_rmse_deg": None if self.att_rmse_deg is None else list(self.att_rmse_deg),
             "tilt_rmse_deg": self.tilt_rmse_deg,
             "att_total_rmse_deg": self.att_total_rmse_deg,
@@ -331,7 +325,7 @@ def evaluate(
     drift: list[DriftStat] = []
     skipped: list[float] = []
     span = float(t[-1] - t[0])
-    vel, tvel = traj.vel_w_mps[assoc.index], _truth_velocity(truth, t) @ al.rot.T
+    vel, tvel = traj.vel_w_mps[assoc.index], truth.velocity_at(t) @ al.rot.T
     for h in horizons_s:
         step = drift_step_s if drift_step_s is not None else min(0.5 * h, 1.0)
         if h > span + 1e-9:
@@ -388,6 +382,7 @@ def evaluate(
         ),
         pos_rmse_m=vec3(_rms(err)),
         ate_m=float(_rms(np.linalg.norm(err, axis=1), axis=None)),
+        vel_h_rmse_mps=float(_rms(np.hypot(vel[:, 0] - tvel[:, 0], vel[:, 1] - tvel[:, 1]), axis=None)),
         att_rmse_deg=att_rmse,
         tilt_rmse_deg=tilt_rmse,
         att_total_rmse_deg=total_rmse,

@@ -37,17 +37,25 @@ from imunav.kalman.eskf_kernels import (
     C_PHI,
     COV_LAYERS,
     ERR_SIZE,
+    FLIGHT_DRAG,
     N_AUX_REJECTED,
     N_BG,
+    N_DRAG_ACCEPTED,
+    N_DRAG_REJECTED,
     N_EPOCHS,
     N_GRAV_ACCEPTED,
     N_GRAV_REJECTED,
+    N_LANDINGS,
     N_QUAT,
     N_REST_ACCEPTED,
     N_REST_FORCED,
     N_REST_REJECTED,
     N_STILL_REJECTED,
+    N_TAKEOFFS,
+    N_VERT_UPDATES,
     NOM_SIZE,
+    REST_ACCEPTED,
+    REST_FORCED,
     X_ATT,
     X_BA,
     X_BG,
@@ -73,6 +81,7 @@ __all__ = [
     "gravity_of",
     "initial_state",
     "params_array",
+    "rest_and_aided",
     "settings_from_calibration",
     "settings_from_kalibr",
 ]
@@ -103,6 +112,11 @@ class EskfState(NamedTuple):
             "aux_rejected": N_AUX_REJECTED,
             "motion_gravity_accepted": N_GRAV_ACCEPTED,
             "motion_gravity_rejected": N_GRAV_REJECTED,
+            "takeoffs": N_TAKEOFFS,
+            "landings": N_LANDINGS,
+            "drag_accepted": N_DRAG_ACCEPTED,
+            "drag_rejected": N_DRAG_REJECTED,
+            "vertical_prior_updates": N_VERT_UPDATES,
         }
         return {key: int(self.nom[i]) for key, i in names.items()}
 
@@ -143,7 +157,8 @@ class EskfOutput(NamedTuple):
 
     ``euler_rad`` (roll, pitch, yaw) of rot_wb = Rz Ry Rx; ``pos_std_m`` / ``vel_std_mps`` per axis
     from the last epoch's covariance; ``rest_flag`` (n,) int8: 0 not a candidate, 1 accepted, 2
-    rejected, 3 forced, 4 not yet decided; ``state`` the final state.
+    rejected, 3 forced, 4 not yet decided, 5 in the air with drag aiding (not a candidate);
+    ``state`` the final state.
     """
 
     pos_w_m: FloatArray
@@ -155,6 +170,13 @@ class EskfOutput(NamedTuple):
     vel_std_mps: FloatArray
     rest_flag: np.ndarray[Any, np.dtype[np.int8]]
     state: EskfState
+
+
+def rest_and_aided(rest_flag: np.ndarray[Any, np.dtype[np.int8]]) -> tuple[BoolArray, BoolArray]:
+    """From ``rest_flag``: (rest updates applied: accepted or forced; aided: those and the samples
+    in the air with drag aiding), the stationary flag and the validity clock's resets."""
+    rest = (rest_flag == REST_ACCEPTED) | (rest_flag == REST_FORCED)
+    return rest, rest | (rest_flag == FLIGHT_DRAG)
 
 
 def _store_capacity(t_s: FloatArray, period_s: float) -> int:

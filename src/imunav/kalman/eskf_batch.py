@@ -14,10 +14,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from imunav._numba import kernel
+from imunav.kalman.eskf_aiding import eskf_flight_aiding
 from imunav.kalman.eskf_kernels import (
     C_P,
     C_PHI,
     ERR_SIZE,
+    FLIGHT_DRAG,
+    N_AIRBORNE,
     N_AUX_REJECTED,
     N_BA,
     N_BG,
@@ -26,6 +29,7 @@ from imunav.kalman.eskf_kernels import (
     N_BLOCK_N,
     N_BLOCK_REST_N,
     N_BLOCK_T,
+    N_BLOCK_VEL,
     N_EPOCHS,
     N_GRAV_ACCEPTED,
     N_GRAV_REJECTED,
@@ -55,6 +59,7 @@ from imunav.kalman.eskf_kernels import (
     P_GYRO_PSD,
     P_HOLD_VAR,
     P_STILL_FLOOR_VAR,
+    P_USE_DRAG,
     P_USE_HOLD,
     P_USE_MOTION_GRAVITY,
     P_USE_REST_GRAVITY,
@@ -74,12 +79,14 @@ from imunav.kalman.eskf_kernels import (
     X_VEL,
     eskf_predict,
     eskf_propagate_covariance,
+    quat_mul,
+    quat_to_euler,
+)
+from imunav.kalman.eskf_updates import (
     eskf_update_gravity,
     eskf_update_position_hold,
     eskf_update_zero_rate,
     eskf_update_zero_velocity,
-    quat_mul,
-    quat_to_euler,
 )
 
 
@@ -176,7 +183,9 @@ def eskf_epoch_updates(
     else:
         nom[N_REJECTED_S] = 0.0
         nom[N_HOLD_ACTIVE] = 0.0
-        if n_rest == 0.0 and n > 0.0 and params[P_USE_MOTION_GRAVITY] > 0.0:
+        # in the air with drag aiding, the horizontal specific force is drag, not a tilt of gravity
+        drag_air = params[P_USE_DRAG] > 0.0 and nom[N_AIRBORNE] > 0.0
+        if n_rest == 0.0 and n > 0.0 and params[P_USE_MOTION_GRAVITY] > 0.0 and not drag_air:
             fnorm = math.sqrt(mfx * mfx + mfy * mfy + mfz * mfz)
             if abs(fnorm - g) <= params[P_ACCEL_REJECT]:
                 ok, _nis = eskf_update_gravity(
@@ -186,6 +195,12 @@ def eskf_epoch_updates(
                     nom[N_GRAV_ACCEPTED] += 1.0
                 else:
                     nom[N_GRAV_REJECTED] += 1.0
+    if n > 0.0:
+        mvx, mvy, mvz = nom[N_BLOCK_VEL] * inv_n, nom[N_BLOCK_VEL + 1] * inv_n, nom[N_BLOCK_VEL + 2] * inv_n
+        rest_applied = status in (REST_ACCEPTED, REST_FORCED)
+        eskf_flight_aiding(
+            nom, cov, params, rest_applied, (mgx, mgy, mgz), (mfx, mfy, mfz), (mvx, mvy, mvz), block_t
+        )
     nom[N_REST_STATUS] = float(status)
     nom[N_BLOCK_N] = 0.0
     nom[N_BLOCK_REST_N] = 0.0
@@ -193,6 +208,7 @@ def eskf_epoch_updates(
     for i in range(3):
         nom[N_BLOCK_GYRO + i] = 0.0
         nom[N_BLOCK_ACCEL + i] = 0.0
+        nom[N_BLOCK_VEL + i] = 0.0
     return status
 
 
@@ -240,13 +256,15 @@ def eskf_kernel(
     k closes a covariance epoch). ``pos_std_out`` / ``vel_std_out`` are the per-axis sqrt of the
     diagonal of P at the last epoch. ``rest_flag_out[k]``: 0 not a candidate; for a candidate,
     the decision of the last rest block of its run (1 accepted, 2 rejected, 3 forced) or 4 while
-    none has been made yet. The ``store_*`` arrays (length 0: not stored) receive, per epoch e
+    none has been made yet; 5 not a candidate, in the air with drag aiding. The ``store_*``
+    arrays (length 0: not stored) receive, per epoch e
     (e = 0 the initial state), the sample index, Phi since the previous epoch, P before and after
     the updates and the total injected correction (15,) — what the RTS smoother needs.
     """
     n = t_s.shape[0]
     capacity = store_k.shape[0]
     p0 = np.empty(16)  # nominal (pos, vel, quat, bg, ba) before an epoch's updates
+    drag = params[P_USE_DRAG] > 0.0
     for k in range(n):
         cand = bool(rest_candidate[k])
         first = nom[N_STARTED] == 0.0
@@ -302,7 +320,7 @@ def eskf_kernel(
                 )
                 store_dx[e, X_ATT], store_dx[e, X_ATT + 1], store_dx[e, X_ATT + 2] = d0, d1, d2
         if not cand:
-            rest_flag_out[k] = REST_NONE
+            rest_flag_out[k] = FLIGHT_DRAG if drag and nom[N_AIRBORNE] > 0.0 else REST_NONE
         elif status == REST_NONE:
             rest_flag_out[k] = REST_PENDING
         else:

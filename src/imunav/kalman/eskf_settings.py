@@ -11,29 +11,38 @@ from typing import Any
 import numpy as np
 from scipy.stats import chi2
 
+from imunav.drag import DragModel
 from imunav.errors import SettingsError
 from imunav.kalman.eskf_kernels import (
     P_ACCEL_PSD,
     P_ACCEL_REJECT,
     P_ACCEL_RW_PSD,
     P_COV_PERIOD,
+    P_DRAG_ARM,
+    P_DRAG_MU,
+    P_DRAG_ROT,
+    P_DRAG_VAR,
     P_FORCE_AFTER_S,
     P_GATE_AUX,
+    P_GATE_DRAG,
     P_GATE_MOTION,
     P_GATE_REST,
     P_GRAV_FLOOR_VAR,
     P_GRAV_MOTION_VAR,
     P_GRAVITY,
+    P_GROUND_SWITCH_S,
     P_GYRO_PSD,
     P_GYRO_RW_PSD,
     P_GYRO_SCALE_VAR,
     P_HOLD_VAR,
     P_STILL_FLOOR_VAR,
+    P_USE_DRAG,
     P_USE_HOLD,
     P_USE_MOTION_GRAVITY,
     P_USE_REST_GRAVITY,
     P_USE_STILL_TEST,
     P_USE_ZERO_RATE,
+    P_VERT_VAR,
     P_ZERO_RATE_FLOOR_VAR,
     P_ZUPT_VAR,
     PARAM_SIZE,
@@ -72,6 +81,15 @@ class EskfSettings:
     still_test : bool, still_floor_mps2 : float
         Test a candidate's rate and specific force against the state first (False: the velocity
         gate alone decides); the floor is added in quadrature to that test's specific-force noise.
+    drag : DragModel or None
+        Rotor-drag aiding in flight (:mod:`imunav.kalman.eskf_aiding`); None: off.
+    drag_gate_probability : float
+        Chi-square probability (2 dof) of the drag update's gate.
+    vertical_prior_mps : float or None
+        In flight, the vertical speed is 0 within this std (one independent look per second); None: off.
+    ground_switch_s : float
+        Motion this long in a row means take-off, accepted rest this long means landed (drag and the
+        vertical prior act in the air only).
     gyro_bias_std_radps : float or None
         Prior std of the initial gyro bias; None: the static period's (noise variance / n). Give
         it when there was no static period (CLI ``--no-static``: 0.01 rad/s, a MEMS turn-on bias).
@@ -117,6 +135,10 @@ class EskfSettings:
     still_floor_mps2: float = 0.0
     gyro_scale_std: float = 0.0
     gyro_bias_std_radps: float | None = None
+    drag: DragModel | None = None
+    drag_gate_probability: float = 0.999
+    vertical_prior_mps: float | None = None
+    ground_switch_s: float = 1.0
 
     def __post_init__(self) -> None:
         for name in (
@@ -143,7 +165,12 @@ class EskfSettings:
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise SettingsError(f"{name} must be finite and >= 0, got {value!r}")
-        for name in ("gate_probability", "aux_gate_probability", "motion_gate_probability"):
+        for name in (
+            "gate_probability",
+            "aux_gate_probability",
+            "motion_gate_probability",
+            "drag_gate_probability",
+        ):
             value = getattr(self, name)
             if not 0.0 < value < 1.0:
                 raise SettingsError(f"{name} must be in (0, 1), got {value!r}")
@@ -155,6 +182,14 @@ class EskfSettings:
             raise SettingsError(
                 f"gyro_bias_std_radps must be finite and > 0, got {self.gyro_bias_std_radps!r}"
             )
+        if self.vertical_prior_mps is not None and not (
+            math.isfinite(self.vertical_prior_mps) and self.vertical_prior_mps > 0.0
+        ):
+            raise SettingsError(f"vertical_prior_mps must be finite and > 0, got {self.vertical_prior_mps!r}")
+        if not (math.isfinite(self.ground_switch_s) and self.ground_switch_s > 0.0):
+            raise SettingsError(f"ground_switch_s must be finite and > 0, got {self.ground_switch_s!r}")
+        if self.drag is not None and not isinstance(self.drag, DragModel):
+            raise SettingsError(f"drag must be a DragModel (imunav.drag.read_drag_yaml), got {self.drag!r}")
         if not self.rest_force_after_s >= 0.0:
             raise SettingsError(f"rest_force_after_s must be >= 0, got {self.rest_force_after_s!r}")
 
@@ -235,4 +270,15 @@ def params_array(settings: EskfSettings, gravity_mps2: float) -> FloatArray:
     p[P_USE_STILL_TEST] = float(settings.still_test)
     p[P_STILL_FLOOR_VAR] = settings.still_floor_mps2**2
     p[P_GYRO_SCALE_VAR] = settings.gyro_scale_std**2
+    p[P_GATE_DRAG] = float(chi2.ppf(settings.drag_gate_probability, 2))
+    p[P_GROUND_SWITCH_S] = settings.ground_switch_s
+    if settings.vertical_prior_mps is not None:
+        p[P_VERT_VAR] = settings.vertical_prior_mps**2
+    drag = settings.drag
+    if drag is not None:
+        p[P_USE_DRAG] = 1.0
+        p[P_DRAG_MU : P_DRAG_MU + 2] = drag.drag_per_s
+        p[P_DRAG_ROT : P_DRAG_ROT + 9] = drag.rotor_axes_b.T.ravel()  # rows of rot_rb
+        p[P_DRAG_ARM : P_DRAG_ARM + 3] = drag.lever_arm_b_m
+        p[P_DRAG_VAR] = drag.drag_std_mps2**2
     return p

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from imunav.evaluate import EvaluationReport
+from imunav.evaluate.metrics import ERROR_AFTER_S
 from imunav.report.document import markdown_table
 
 
@@ -61,6 +62,12 @@ def evaluation_markdown(report: EvaluationReport) -> str:
     ]
     pct = f" ({_f(r.end_point_error_pct, '.2f')} % of {r.truth_path_length_m:.2f} m)"
     lines += ["", f"End-point error {r.end_point_error_m:.3f} m{pct if r.end_point_error_pct else ''}."]
+    after = "; ".join(f"+{h:g} s: {_f(r.error_after(h), '.3f')} m" for h in ERROR_AFTER_S)
+    lines += [
+        "",
+        f"Position error after the first common sample: {after}. "
+        f"Horizontal velocity RMSE {r.vel_h_rmse_mps:.3f} m/s.",
+    ]
     if r.drift:
         header = [
             "horizon (s)",

@@ -1,0 +1,278 @@
+"""Numba aiding of a flying multirotor in the error-state filter: rotor drag, vertical-speed prior.
+
+Rotor drag (model and frames: :mod:`imunav.drag`). At a covariance epoch in flight, from the block
+means of the raw gyro ``mg``, specific force ``mf`` and the nominal velocity ``mv_w``::
+
+    omega = mg - bg,  alpha = (omega - omega_prev) / block_t           (causal)
+    f_cm_b = mf - ba - (alpha x r + omega x (omega x r))
+    v_cm_b = rot_wb^T mv_w - omega x r
+    z = rot_rb f_cm_b (x, y rows),  h = -mu * (rot_rb v_cm_b) (x, y rows),  y = z - h
+
+    z is a measurement of the raw specific force, so h also holds + u_a . ba; H (row a, rotor
+    axis u_a in the IMU frame, w_a = rot_wb u_a):
+        dv: -mu_a w_a,   dtheta: -mu_a (w_a x mv_w),   dba: u_a
+
+(the attitude error is a world-frame rotation, ``rot_wb_true = Exp(dtheta) rot_wb``, so
+``rot_wb_true^T v = rot_wb^T (v + [v]x dtheta)``). The update is chi-square gated (2 dof); its
+gain is kept off the vertical position and velocity and off the accelerometer bias along the
+thrust axis (drag says nothing about them: letting the update move them through correlations of
+P made the vertical error worse in our EuRoC prototype), with the Joseph form of the covariance
+update, which is right for any gain. A drag run rejected for ``rest_force_after_s`` is accepted
+once (the filter underestimated its drift), as the rest updates are.
+
+Vertical-speed prior (``--vertical-prior SIGMA``): in flight, vel_z = 0 with variance
+``SIGMA^2 * (1 s / block_t)`` per epoch: one independent look of std SIGMA per second, whatever
+the covariance period (an indoor flight's height changes slowly on average).
+
+Flight phase: ``N_AIRBORNE`` is set once the blocks have been other than accepted rest for
+``P_GROUND_SWITCH_S`` in a row (take-off: the rotor vibration and the motion keep the rest
+detector off), and cleared after that long of accepted rest (landed). On the ground the rest
+updates hold; the drag model is invalid there (a tilted ground would read as velocity).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from imunav._numba import fdiv, kernel
+from imunav.kalman.eskf_kernels import (
+    C_H,
+    C_P,
+    C_PHT,
+    C_W,
+    ERR_SIZE,
+    N_AIRBORNE,
+    N_BA,
+    N_BG,
+    N_DRAG_ACCEPTED,
+    N_DRAG_REJECTED,
+    N_DRAG_REJECTED_S,
+    N_LANDINGS,
+    N_MOTION_S,
+    N_PREV_RATE,
+    N_QUAT,
+    N_REST_RUN_S,
+    N_TAKEOFFS,
+    N_VEL,
+    N_VERT_UPDATES,
+    P_ACCEL_PSD,
+    P_DRAG_ARM,
+    P_DRAG_MU,
+    P_DRAG_ROT,
+    P_DRAG_VAR,
+    P_FORCE_AFTER_S,
+    P_GATE_DRAG,
+    P_GROUND_SWITCH_S,
+    P_USE_DRAG,
+    P_VERT_VAR,
+    X_ATT,
+    X_BA,
+    X_POS,
+    X_VEL,
+    quat_to_matrix,
+)
+from imunav.kalman.eskf_updates import inject
+
+
+@kernel(inline="always")
+def update_rows(
+    nom: NDArray[np.float64],
+    cov: NDArray[np.float64],
+    m: int,
+    y0: float,
+    y1: float,
+    r0: float,
+    r1: float,
+    gate: float,
+    force: bool,
+    restrict: bool,
+    tx: float,
+    ty: float,
+    tz: float,
+) -> tuple[bool, float]:
+    """1- or 2-D measurement with H = cov[C_H][0:m], innovation y, R = diag(r); gated, in place.
+
+    ``restrict``: zero the gain of the vertical position and velocity and project the gain of the
+    accelerometer bias off the unit axis ``t`` (IMU frame). Covariance by the Joseph form
+    ``P - K H P - P H^T K^T + K S K^T`` (valid for the restricted gain). Returns (accepted, NIS).
+    """
+    P = cov[C_P]
+    H = cov[C_H]
+    PHt = cov[C_PHT]
+    K = cov[C_W]
+    for i in range(ERR_SIZE):
+        for a in range(2):
+            s = 0.0
+            if a < m:
+                for j in range(ERR_SIZE):
+                    s += P[i, j] * H[a, j]
+            PHt[i, a] = s
+    s00 = r0
+    s01 = 0.0
+    s11 = r1 if m > 1 else 1.0
+    for j in range(ERR_SIZE):
+        s00 += H[0, j] * PHt[j, 0]
+        if m > 1:
+            s01 += H[0, j] * PHt[j, 1]
+            s11 += H[1, j] * PHt[j, 1]
+    if m > 1:
+        det = s00 * s11 - s01 * s01
+        i00, i01, i11 = fdiv(s11, det), fdiv(-s01, det), fdiv(s00, det)
+    else:
+        y1 = 0.0
+        i00, i01, i11 = fdiv(1.0, s00), 0.0, 0.0
+    z0 = i00 * y0 + i01 * y1
+    z1 = i01 * y0 + i11 * y1
+    nis = y0 * z0 + y1 * z1
+    if not (force or nis <= gate):
+        return False, nis
+    for i in range(ERR_SIZE):
+        K[i, 0] = PHt[i, 0] * i00 + PHt[i, 1] * i01
+        K[i, 1] = PHt[i, 0] * i01 + PHt[i, 1] * i11
+    if restrict:
+        for a in range(2):
+            K[X_POS + 2, a] = 0.0
+            K[X_VEL + 2, a] = 0.0
+            d = tx * K[X_BA, a] + ty * K[X_BA + 1, a] + tz * K[X_BA + 2, a]
+            K[X_BA, a] -= d * tx
+            K[X_BA + 1, a] -= d * ty
+            K[X_BA + 2, a] -= d * tz
+    for i in range(ERR_SIZE):
+        K[i, 3] = K[i, 0] * y0 + K[i, 1] * y1
+    for i in range(ERR_SIZE):
+        ks0 = K[i, 0] * s00 + K[i, 1] * s01
+        ks1 = K[i, 0] * s01 + K[i, 1] * s11
+        for j in range(i, ERR_SIZE):
+            v = P[i, j] - (K[i, 0] * PHt[j, 0] + K[i, 1] * PHt[j, 1])
+            v -= PHt[i, 0] * K[j, 0] + PHt[i, 1] * K[j, 1]
+            if m > 1:
+                v += ks0 * K[j, 0] + ks1 * K[j, 1]
+            else:
+                v += K[i, 0] * s00 * K[j, 0]
+            P[i, j] = v
+    for i in range(ERR_SIZE):
+        for j in range(i + 1, ERR_SIZE):
+            P[j, i] = P[i, j]
+    inject(nom, K[:, 3])
+    return True, nis
+
+
+@kernel(inline="always")
+def eskf_update_drag(
+    nom: NDArray[np.float64],
+    cov: NDArray[np.float64],
+    params: NDArray[np.float64],
+    mg: tuple[float, float, float],
+    mf: tuple[float, float, float],
+    mv: tuple[float, float, float],
+    block_t: float,
+    force: bool,
+) -> tuple[bool, float]:
+    """The rotor-drag update from block means (raw gyro ``mg``, raw specific force ``mf``, nominal
+    velocity ``mv``); also stores this block's rate for the next angular acceleration."""
+    wx, wy, wz = mg[0] - nom[N_BG], mg[1] - nom[N_BG + 1], mg[2] - nom[N_BG + 2]
+    ax = fdiv(wx - nom[N_PREV_RATE], block_t)
+    ay = fdiv(wy - nom[N_PREV_RATE + 1], block_t)
+    az = fdiv(wz - nom[N_PREV_RATE + 2], block_t)
+    rx, ry, rz = params[P_DRAG_ARM], params[P_DRAG_ARM + 1], params[P_DRAG_ARM + 2]
+    # omega x r, then alpha x r + omega x (omega x r)
+    cx, cy, cz = wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx
+    lx = ay * rz - az * ry + (wy * cz - wz * cy)
+    ly = az * rx - ax * rz + (wz * cx - wx * cz)
+    lz = ax * ry - ay * rx + (wx * cy - wy * cx)
+    fx = mf[0] - nom[N_BA] - lx
+    fy = mf[1] - nom[N_BA + 1] - ly
+    fz = mf[2] - nom[N_BA + 2] - lz
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = quat_to_matrix(
+        nom[N_QUAT], nom[N_QUAT + 1], nom[N_QUAT + 2], nom[N_QUAT + 3]
+    )
+    vbx = r00 * mv[0] + r10 * mv[1] + r20 * mv[2] - cx
+    vby = r01 * mv[0] + r11 * mv[1] + r21 * mv[2] - cy
+    vbz = r02 * mv[0] + r12 * mv[1] + r22 * mv[2] - cz
+    H = cov[C_H]
+    y = np.empty(2)
+    for a in range(2):
+        o = P_DRAG_ROT + 3 * a
+        ux, uy, uz = params[o], params[o + 1], params[o + 2]
+        mu = params[P_DRAG_MU + a]
+        y[a] = ux * fx + uy * fy + uz * fz + mu * (ux * vbx + uy * vby + uz * vbz)
+        # the rotor axis in the world frame
+        qx = r00 * ux + r01 * uy + r02 * uz
+        qy = r10 * ux + r11 * uy + r12 * uz
+        qz = r20 * ux + r21 * uy + r22 * uz
+        for j in range(ERR_SIZE):
+            H[a, j] = 0.0
+        H[a, X_VEL], H[a, X_VEL + 1], H[a, X_VEL + 2] = -mu * qx, -mu * qy, -mu * qz
+        # -mu (w x v)
+        H[a, X_ATT] = -mu * (qy * mv[2] - qz * mv[1])
+        H[a, X_ATT + 1] = -mu * (qz * mv[0] - qx * mv[2])
+        H[a, X_ATT + 2] = -mu * (qx * mv[1] - qy * mv[0])
+        H[a, X_BA], H[a, X_BA + 1], H[a, X_BA + 2] = ux, uy, uz
+    nom[N_PREV_RATE], nom[N_PREV_RATE + 1], nom[N_PREV_RATE + 2] = wx, wy, wz
+    r = params[P_DRAG_VAR] + fdiv(params[P_ACCEL_PSD], block_t)
+    tx, ty, tz = params[P_DRAG_ROT + 6], params[P_DRAG_ROT + 7], params[P_DRAG_ROT + 8]
+    return update_rows(nom, cov, 2, y[0], y[1], r, r, params[P_GATE_DRAG], force, True, tx, ty, tz)
+
+
+@kernel(inline="always")
+def eskf_update_vertical(
+    nom: NDArray[np.float64], cov: NDArray[np.float64], var: float
+) -> tuple[bool, float]:
+    """Vertical-speed prior: 0 = vel_z + noise (variance ``var``), ungated."""
+    H = cov[C_H]
+    for j in range(ERR_SIZE):
+        H[0, j] = 0.0
+        H[1, j] = 0.0
+    H[0, X_VEL + 2] = 1.0
+    return update_rows(nom, cov, 1, -nom[N_VEL + 2], 0.0, var, 1.0, np.inf, True, False, 0.0, 0.0, 1.0)
+
+
+@kernel(inline="always")
+def eskf_flight_aiding(
+    nom: NDArray[np.float64],
+    cov: NDArray[np.float64],
+    params: NDArray[np.float64],
+    rest_applied: bool,
+    mg: tuple[float, float, float],
+    mf: tuple[float, float, float],
+    mv: tuple[float, float, float],
+    block_t: float,
+) -> bool:
+    """Flight phase and, in the air, the drag and vertical-speed updates of one epoch.
+
+    ``rest_applied``: the block's rest updates were applied (accepted or forced). Returns True
+    when airborne (after this block's phase change)."""
+    switch_s = params[P_GROUND_SWITCH_S]
+    if rest_applied:
+        nom[N_REST_RUN_S] += block_t
+        nom[N_MOTION_S] = 0.0
+    else:
+        nom[N_MOTION_S] += block_t
+        nom[N_REST_RUN_S] = 0.0
+    if nom[N_AIRBORNE] == 0.0 and nom[N_MOTION_S] >= switch_s:
+        nom[N_AIRBORNE] = 1.0
+        nom[N_TAKEOFFS] += 1.0
+    elif nom[N_AIRBORNE] > 0.0 and nom[N_REST_RUN_S] >= switch_s:
+        nom[N_AIRBORNE] = 0.0
+        nom[N_LANDINGS] += 1.0
+    airborne = nom[N_AIRBORNE] > 0.0
+    if params[P_USE_DRAG] > 0.0:
+        if airborne and not rest_applied and block_t > 0.0:
+            force = nom[N_DRAG_REJECTED_S] >= params[P_FORCE_AFTER_S]
+            ok, _nis = eskf_update_drag(nom, cov, params, mg, mf, mv, block_t, force)
+            if ok:
+                nom[N_DRAG_ACCEPTED] += 1.0
+                nom[N_DRAG_REJECTED_S] = 0.0
+            else:
+                nom[N_DRAG_REJECTED] += 1.0
+                nom[N_DRAG_REJECTED_S] += block_t
+        else:  # the rate for the next angular acceleration
+            nom[N_PREV_RATE] = mg[0] - nom[N_BG]
+            nom[N_PREV_RATE + 1] = mg[1] - nom[N_BG + 1]
+            nom[N_PREV_RATE + 2] = mg[2] - nom[N_BG + 2]
+            nom[N_DRAG_REJECTED_S] = 0.0
+    if params[P_VERT_VAR] > 0.0 and airborne and not rest_applied and block_t > 0.0:
+        eskf_update_vertical(nom, cov, fdiv(params[P_VERT_VAR], block_t))
+        nom[N_VERT_UPDATES] += 1.0
+    return bool(airborne)
