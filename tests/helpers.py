@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from imunav.frames import STANDARD_GRAVITY_MPS2
@@ -58,3 +60,14 @@ def roll_log(
     # specific force at the END of each interval differs from its average; at rest it is exact
     accel = np.stack([np.zeros(n), G * np.sin(roll), G * np.cos(roll)], axis=1)
     return ImuLog(t, gyro, accel, {"source": "synthetic roll"}), roll
+
+
+def feed_in_chunks(nav: Any, log: ImuLog, seed: int, max_chunk: int) -> list[Any]:
+    """``nav.update_many`` over ``log`` in chunks of random length 1..max_chunk-1: the NavChunks."""
+    rng = np.random.default_rng(seed)
+    chunks, lo = [], 0
+    while lo < len(log):
+        hi = min(len(log), lo + int(rng.integers(1, max_chunk)))
+        chunks.append(nav.update_many(log.t_s[lo:hi], log.gyro_b_radps[lo:hi], log.accel_b_mps2[lo:hi]))
+        lo = hi
+    return chunks

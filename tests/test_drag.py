@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from helpers import feed_in_chunks
 from imunav.drag import DragModel, read_drag_yaml, write_drag_yaml
 from imunav.dragfit import check_drag, fit_drag
 from imunav.errors import CalibrationError, SettingsError
@@ -162,13 +163,7 @@ def test_navigator_with_drag_equals_batch_causal(vertical: float | None) -> None
     log, _truth = _flight(9)
     s = _settings(model, vertical)
     ref = navigate(log, "eskf", causal=True, settings=s)
-    nav = Navigator("eskf", s)
-    rng = np.random.default_rng(3)
-    parts, lo = [], 0
-    while lo < len(log):
-        hi = min(len(log), lo + int(rng.integers(1, 4000)))
-        parts.append(nav.update_many(log.t_s[lo:hi], log.gyro_b_radps[lo:hi], log.accel_b_mps2[lo:hi]))
-        lo = hi
+    parts = feed_in_chunks(Navigator("eskf", s), log, 3, 4000)
     pos = np.concatenate([p.pos_w_m for p in parts])
     unaided = np.concatenate([p.unaided_s for p in parts])
     done = np.concatenate([p.calibrated for p in parts])

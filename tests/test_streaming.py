@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from fastlogs import rest_motion_log
+from helpers import feed_in_chunks
 from imunav.errors import CalibrationError, RecordError, SettingsError
 from imunav.pipeline import navigate
 from imunav.streaming import NavChunk, Navigator
@@ -23,13 +24,7 @@ def test_chunks_equal_batch_causal(jitter: float, method: str) -> None:
     log = rest_motion_log(60_000, seed=4, jitter=jitter)
     ref = navigate(log, method, causal=True)
     nav = Navigator(method)
-    rng = np.random.default_rng(1)
-    chunks, lo = [], 0
-    while lo < len(log):
-        hi = min(len(log), lo + int(rng.integers(1, 3000)))
-        chunks.append(nav.update_many(log.t_s[lo:hi], log.gyro_b_radps[lo:hi], log.accel_b_mps2[lo:hi]))
-        lo = hi
-    out = _concat(chunks)
+    out = _concat(feed_in_chunks(nav, log, 1, 3000))
     n_uncal = int((~out.calibrated).sum())
     assert 0 < n_uncal < 12_000
     assert out.calibrated[n_uncal:].all()

@@ -136,23 +136,17 @@ class ReferenceEskf:
         self.t_epoch = self.t_prev if self.t_prev is not None else 0.0
 
     # --- updates
-    def update(self, H: np.ndarray, y: np.ndarray, r: float, gate: float, force: bool) -> tuple[bool, float]:
-        S = H @ self.P @ H.T + r * I3
-        nis = float(y @ np.linalg.solve(S, y))
-        if not (force or nis <= gate):
-            return False, nis
-        K = self.P @ H.T @ np.linalg.inv(S)
-        dx = K @ y
-        self.P = self.P - K @ H @ self.P
-        self.P = 0.5 * (self.P + self.P.T)
-        self._inject(dx)
-        return True, nis
-
-    def update_restricted(
-        self, H: np.ndarray, y: np.ndarray, r: float, gate: float, force: bool, thrust_b: np.ndarray | None
+    def update(
+        self,
+        H: np.ndarray,
+        y: np.ndarray,
+        r: float,
+        gate: float,
+        force: bool,
+        thrust_b: np.ndarray | None = None,
     ) -> tuple[bool, float]:
         """m-D update, R = r I; with ``thrust_b`` the gain is kept off vertical position and velocity
-        and off the accelerometer bias along thrust_b; Joseph-form covariance."""
+        and off the accelerometer bias along thrust_b, and the covariance takes the Joseph form."""
         S = H @ self.P @ H.T + r * np.eye(H.shape[0])
         nis = float(y @ np.linalg.solve(S, y))
         if not (force or nis <= gate):
@@ -162,8 +156,10 @@ class ReferenceEskf:
             K[2, :] = 0.0
             K[5, :] = 0.0
             K[12:15, :] -= np.outer(thrust_b, thrust_b @ K[12:15, :])
-        A = np.eye(15) - K @ H
-        self.P = A @ self.P @ A.T + r * K @ K.T
+            A = np.eye(15) - K @ H
+            self.P = A @ self.P @ A.T + r * K @ K.T  # Joseph: right for the restricted gain
+        else:
+            self.P = self.P - K @ H @ self.P
         self.P = 0.5 * (self.P + self.P.T)
         self._inject(K @ y)
         return True, nis
@@ -197,7 +193,7 @@ class ReferenceEskf:
         self.prev_rate = w
         r = drag.drag_std_mps2**2 + self.settings.accel_noise_mps2_per_sqrt_hz**2 / block_t
         gate = float(chi2.ppf(self.settings.drag_gate_probability, 2))
-        return self.update_restricted(H, y, r, gate, force, drag.rotor_axes_b[:, 2])[0]
+        return self.update(H, y, r, gate, force, drag.rotor_axes_b[:, 2])[0]
 
     def flight_aiding(
         self, rest_applied: bool, g_mean: np.ndarray, f_mean: np.ndarray, v_mean: np.ndarray, block_t: float
@@ -231,7 +227,7 @@ class ReferenceEskf:
         if s.vertical_prior_mps is not None and aiding:
             H = np.zeros((1, 15))
             H[0, 5] = 1.0
-            self.update_restricted(H, -self.v[2:3], s.vertical_prior_mps**2 / block_t, np.inf, True, None)
+            self.update(H, -self.v[2:3], s.vertical_prior_mps**2 / block_t, np.inf, True, None)
             self.flight["vertical_prior_updates"] += 1
 
     def _h(self, col: int) -> np.ndarray:

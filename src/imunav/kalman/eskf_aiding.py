@@ -17,7 +17,8 @@ means of the raw gyro ``mg``, specific force ``mf`` and the nominal velocity ``m
 gain is kept off the vertical position and velocity and off the accelerometer bias along the
 thrust axis (drag says nothing about them: letting the update move them through correlations of
 P made the vertical error worse in our EuRoC prototype), with the Joseph form of the covariance
-update, which is right for any gain. A drag run rejected for ``rest_force_after_s`` is accepted
+update, which is right for any gain (:func:`imunav.kalman.eskf_updates.update3`, 2 rows). A drag
+run rejected for ``rest_force_after_s`` is accepted
 once (the filter underestimated its drift), as the rest updates are.
 
 Vertical-speed prior (``--vertical-prior SIGMA``): in flight, vel_z = 0 with variance
@@ -38,9 +39,6 @@ from numpy.typing import NDArray
 from imunav._numba import fdiv, kernel
 from imunav.kalman.eskf_kernels import (
     C_H,
-    C_P,
-    C_PHT,
-    C_W,
     ERR_SIZE,
     N_AIRBORNE,
     N_BA,
@@ -68,94 +66,10 @@ from imunav.kalman.eskf_kernels import (
     P_VERT_VAR,
     X_ATT,
     X_BA,
-    X_POS,
     X_VEL,
     quat_to_matrix,
 )
-from imunav.kalman.eskf_updates import inject
-
-
-@kernel(inline="always")
-def update_rows(
-    nom: NDArray[np.float64],
-    cov: NDArray[np.float64],
-    m: int,
-    y0: float,
-    y1: float,
-    r0: float,
-    r1: float,
-    gate: float,
-    force: bool,
-    restrict: bool,
-    tx: float,
-    ty: float,
-    tz: float,
-) -> tuple[bool, float]:
-    """1- or 2-D measurement with H = cov[C_H][0:m], innovation y, R = diag(r); gated, in place.
-
-    ``restrict``: zero the gain of the vertical position and velocity and project the gain of the
-    accelerometer bias off the unit axis ``t`` (IMU frame). Covariance by the Joseph form
-    ``P - K H P - P H^T K^T + K S K^T`` (valid for the restricted gain). Returns (accepted, NIS).
-    """
-    P = cov[C_P]
-    H = cov[C_H]
-    PHt = cov[C_PHT]
-    K = cov[C_W]
-    for i in range(ERR_SIZE):
-        for a in range(2):
-            s = 0.0
-            if a < m:
-                for j in range(ERR_SIZE):
-                    s += P[i, j] * H[a, j]
-            PHt[i, a] = s
-    s00 = r0
-    s01 = 0.0
-    s11 = r1 if m > 1 else 1.0
-    for j in range(ERR_SIZE):
-        s00 += H[0, j] * PHt[j, 0]
-        if m > 1:
-            s01 += H[0, j] * PHt[j, 1]
-            s11 += H[1, j] * PHt[j, 1]
-    if m > 1:
-        det = s00 * s11 - s01 * s01
-        i00, i01, i11 = fdiv(s11, det), fdiv(-s01, det), fdiv(s00, det)
-    else:
-        y1 = 0.0
-        i00, i01, i11 = fdiv(1.0, s00), 0.0, 0.0
-    z0 = i00 * y0 + i01 * y1
-    z1 = i01 * y0 + i11 * y1
-    nis = y0 * z0 + y1 * z1
-    if not (force or nis <= gate):
-        return False, nis
-    for i in range(ERR_SIZE):
-        K[i, 0] = PHt[i, 0] * i00 + PHt[i, 1] * i01
-        K[i, 1] = PHt[i, 0] * i01 + PHt[i, 1] * i11
-    if restrict:
-        for a in range(2):
-            K[X_POS + 2, a] = 0.0
-            K[X_VEL + 2, a] = 0.0
-            d = tx * K[X_BA, a] + ty * K[X_BA + 1, a] + tz * K[X_BA + 2, a]
-            K[X_BA, a] -= d * tx
-            K[X_BA + 1, a] -= d * ty
-            K[X_BA + 2, a] -= d * tz
-    for i in range(ERR_SIZE):
-        K[i, 3] = K[i, 0] * y0 + K[i, 1] * y1
-    for i in range(ERR_SIZE):
-        ks0 = K[i, 0] * s00 + K[i, 1] * s01
-        ks1 = K[i, 0] * s01 + K[i, 1] * s11
-        for j in range(i, ERR_SIZE):
-            v = P[i, j] - (K[i, 0] * PHt[j, 0] + K[i, 1] * PHt[j, 1])
-            v -= PHt[i, 0] * K[j, 0] + PHt[i, 1] * K[j, 1]
-            if m > 1:
-                v += ks0 * K[j, 0] + ks1 * K[j, 1]
-            else:
-                v += K[i, 0] * s00 * K[j, 0]
-            P[i, j] = v
-    for i in range(ERR_SIZE):
-        for j in range(i + 1, ERR_SIZE):
-            P[j, i] = P[i, j]
-    inject(nom, K[:, 3])
-    return True, nis
+from imunav.kalman.eskf_updates import update3
 
 
 @kernel(inline="always")
@@ -209,10 +123,12 @@ def eskf_update_drag(
         H[a, X_ATT + 1] = -mu * (qz * mv[0] - qx * mv[2])
         H[a, X_ATT + 2] = -mu * (qx * mv[1] - qy * mv[0])
         H[a, X_BA], H[a, X_BA + 1], H[a, X_BA + 2] = ux, uy, uz
+    for j in range(ERR_SIZE):
+        H[2, j] = 0.0
     nom[N_PREV_RATE], nom[N_PREV_RATE + 1], nom[N_PREV_RATE + 2] = wx, wy, wz
     r = params[P_DRAG_VAR] + fdiv(params[P_ACCEL_PSD], block_t)
     tx, ty, tz = params[P_DRAG_ROT + 6], params[P_DRAG_ROT + 7], params[P_DRAG_ROT + 8]
-    return update_rows(nom, cov, 2, y[0], y[1], r, r, params[P_GATE_DRAG], force, True, tx, ty, tz)
+    return update3(nom, cov, y[0], y[1], 0.0, r, r, 1.0, params[P_GATE_DRAG], force, True, tx, ty, tz)
 
 
 @kernel(inline="always")
@@ -221,11 +137,11 @@ def eskf_update_vertical(
 ) -> tuple[bool, float]:
     """Vertical-speed prior: 0 = vel_z + noise (variance ``var``), ungated."""
     H = cov[C_H]
-    for j in range(ERR_SIZE):
-        H[0, j] = 0.0
-        H[1, j] = 0.0
+    for a in range(3):
+        for j in range(ERR_SIZE):
+            H[a, j] = 0.0
     H[0, X_VEL + 2] = 1.0
-    return update_rows(nom, cov, 1, -nom[N_VEL + 2], 0.0, var, 1.0, np.inf, True, False, 0.0, 0.0, 1.0)
+    return update3(nom, cov, -nom[N_VEL + 2], 0.0, 0.0, var, 1.0, 1.0, np.inf, True)
 
 
 @kernel(inline="always")

@@ -84,8 +84,7 @@ from imunav.kalman.eskf_kernels import (
 )
 from imunav.kalman.eskf_updates import (
     eskf_update_gravity,
-    eskf_update_position_hold,
-    eskf_update_zero_rate,
+    eskf_update_state,
     eskf_update_zero_velocity,
 )
 
@@ -124,7 +123,7 @@ def eskf_epoch_updates(
             # the body is still only if its rate is the bias and its specific force is gravity
             # seen through the current attitude: a steady tilted acceleration (|f| = g, no jerk)
             # fails the second test. Gate -1: NIS only, nothing applied.
-            _ok, nis_rate = eskf_update_zero_rate(nom, cov, mgx, mgy, mgz, r_rate, -1.0, False)
+            _ok, nis_rate = eskf_update_state(nom, cov, X_BG, N_BG, mgx, mgy, mgz, r_rate, -1.0, False)
             _ok, nis_grav = eskf_update_gravity(
                 nom, cov, mfx, mfy, mfz, g, r_grav + params[P_STILL_FLOOR_VAR], -1.0, False
             )
@@ -148,7 +147,7 @@ def eskf_epoch_updates(
             nom[N_REJECTED_S] = 0.0
             gate = params[P_GATE_AUX]
             if params[P_USE_ZERO_RATE] > 0.0:
-                ok2, _nis = eskf_update_zero_rate(nom, cov, mgx, mgy, mgz, r_rate, gate, force)
+                ok2, _nis = eskf_update_state(nom, cov, X_BG, N_BG, mgx, mgy, mgz, r_rate, gate, force)
                 if not ok2:
                     nom[N_AUX_REJECTED] += 1.0
             if params[P_USE_REST_GRAVITY] > 0.0:
@@ -157,9 +156,11 @@ def eskf_epoch_updates(
                     nom[N_AUX_REJECTED] += 1.0
             if params[P_USE_HOLD] > 0.0:
                 if nom[N_HOLD_ACTIVE] > 0.0:
-                    ok2, _nis = eskf_update_position_hold(
+                    ok2, _nis = eskf_update_state(
                         nom,
                         cov,
+                        X_POS,
+                        N_POS,
                         nom[N_HOLD_POS],
                         nom[N_HOLD_POS + 1],
                         nom[N_HOLD_POS + 2],

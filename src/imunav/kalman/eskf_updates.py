@@ -54,6 +54,23 @@ def inject(nom: NDArray[np.float64], dx: NDArray[np.float64]) -> None:
 
 
 @kernel(inline="always")
+def _restrict_gain(
+    K: NDArray[np.float64], y0: float, y1: float, y2: float, tx: float, ty: float, tz: float
+) -> None:
+    """Zero the gain rows of the vertical position and velocity, project the accelerometer-bias rows
+    off the axis t; then the correction dx = K y again (column 3)."""
+    for a in range(3):
+        K[X_POS + 2, a] = 0.0
+        K[X_VEL + 2, a] = 0.0
+        d = tx * K[X_BA, a] + ty * K[X_BA + 1, a] + tz * K[X_BA + 2, a]
+        K[X_BA, a] -= d * tx
+        K[X_BA + 1, a] -= d * ty
+        K[X_BA + 2, a] -= d * tz
+    for i in range(ERR_SIZE):
+        K[i, 3] = K[i, 0] * y0 + K[i, 1] * y1 + K[i, 2] * y2
+
+
+@kernel(inline="always")
 def update3(
     nom: NDArray[np.float64],
     cov: NDArray[np.float64],
@@ -65,11 +82,21 @@ def update3(
     r2: float,
     gate: float,
     force: bool,
+    restrict: bool = False,
+    tx: float = 0.0,
+    ty: float = 0.0,
+    tz: float = 1.0,
 ) -> tuple[bool, float]:
     """3-D measurement with H = cov[C_H][0:3] and innovation y, R = diag(r); gated, in place.
 
     NIS = y^T S^-1 y with S = H P H^T + R; accepted when NIS <= gate (or ``force``). On
     acceptance K = P H^T S^-1, dx = K y is injected and P <- P - K H P (symmetrised).
+    A 1- or 2-D measurement pads H with zero rows (y 0, r 1): S is then block-diagonal with ones,
+    and NIS, K and dx are exactly those of the smaller measurement.
+
+    ``restrict``: the gain of the vertical position and velocity is zeroed and that of the
+    accelerometer bias projected off the unit axis ``t`` (IMU frame) before the correction; the
+    covariance then takes the Joseph form ``P - K H P - P H^T K^T + K S K^T``, right for any gain.
     Returns (accepted, NIS).
     """
     P = cov[C_P]
@@ -118,11 +145,23 @@ def update3(
         K[i, 1] = p0 * i01 + p1 * i11 + p2 * i12
         K[i, 2] = p0 * i02 + p1 * i12 + p2 * i22
         K[i, 3] = p0 * z0 + p1 * z1 + p2 * z2
-    for i in range(ERR_SIZE):
-        for j in range(i, ERR_SIZE):
-            v = P[i, j] - (K[i, 0] * PHt[j, 0] + K[i, 1] * PHt[j, 1] + K[i, 2] * PHt[j, 2])
-            w = P[j, i] - (K[j, 0] * PHt[i, 0] + K[j, 1] * PHt[i, 1] + K[j, 2] * PHt[i, 2])
-            P[i, j] = 0.5 * (v + w)
+    if restrict:
+        _restrict_gain(K, y0, y1, y2, tx, ty, tz)
+        for i in range(ERR_SIZE):
+            # row i of K S
+            ks0 = K[i, 0] * s00 + K[i, 1] * s01 + K[i, 2] * s02
+            ks1 = K[i, 0] * s01 + K[i, 1] * s11 + K[i, 2] * s12
+            ks2 = K[i, 0] * s02 + K[i, 1] * s12 + K[i, 2] * s22
+            for j in range(i, ERR_SIZE):
+                v = P[i, j] - (K[i, 0] * PHt[j, 0] + K[i, 1] * PHt[j, 1] + K[i, 2] * PHt[j, 2])
+                v -= PHt[i, 0] * K[j, 0] + PHt[i, 1] * K[j, 1] + PHt[i, 2] * K[j, 2]
+                P[i, j] = v + ks0 * K[j, 0] + ks1 * K[j, 1] + ks2 * K[j, 2]
+    else:
+        for i in range(ERR_SIZE):
+            for j in range(i, ERR_SIZE):
+                v = P[i, j] - (K[i, 0] * PHt[j, 0] + K[i, 1] * PHt[j, 1] + K[i, 2] * PHt[j, 2])
+                w = P[j, i] - (K[j, 0] * PHt[i, 0] + K[j, 1] * PHt[i, 1] + K[j, 2] * PHt[i, 2])
+                P[i, j] = 0.5 * (v + w)
     for i in range(ERR_SIZE):
         for j in range(i + 1, ERR_SIZE):
             P[j, i] = P[i, j]
@@ -150,35 +189,24 @@ def eskf_update_zero_velocity(
 
 
 @kernel(inline="always")
-def eskf_update_zero_rate(
+def eskf_update_state(
     nom: NDArray[np.float64],
     cov: NDArray[np.float64],
-    mx: float,
-    my: float,
-    mz: float,
+    x_col: int,
+    n_col: int,
+    vx: float,
+    vy: float,
+    vz: float,
     r: float,
     gate: float,
     force: bool,
 ) -> tuple[bool, float]:
-    """Zero-rate update at rest: the mean raw gyro (mx, my, mz), rad/s, = gyro bias + noise (var r)."""
-    _set_h_identity(cov, X_BG)
-    return update3(nom, cov, mx - nom[N_BG], my - nom[N_BG + 1], mz - nom[N_BG + 2], r, r, r, gate, force)
-
-
-@kernel(inline="always")
-def eskf_update_position_hold(
-    nom: NDArray[np.float64],
-    cov: NDArray[np.float64],
-    px: float,
-    py: float,
-    pz: float,
-    r: float,
-    gate: float,
-    force: bool,
-) -> tuple[bool, float]:
-    """Position hold at rest: pos_w = (px, py, pz) + noise (variance r, m^2)."""
-    _set_h_identity(cov, X_POS)
-    return update3(nom, cov, px - nom[N_POS], py - nom[N_POS + 1], pz - nom[N_POS + 2], r, r, r, gate, force)
+    """A 3-vector of the state measured directly: the nominal's ``nom[n_col:n_col+3]`` (error-state
+    columns ``x_col``) = (vx, vy, vz) + noise (variance r). Zero rate at rest: the gyro bias is the
+    block-mean raw gyro (X_BG, N_BG); position hold: the position is the run's (X_POS, N_POS)."""
+    _set_h_identity(cov, x_col)
+    y0, y1, y2 = vx - nom[n_col], vy - nom[n_col + 1], vz - nom[n_col + 2]
+    return update3(nom, cov, y0, y1, y2, r, r, r, gate, force)
 
 
 @kernel(inline="always")
