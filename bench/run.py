@@ -105,26 +105,21 @@ def stages(log: ImuLog, repeat: int) -> dict[str, float]:
             knots[1],
             np.ascontiguousarray(runs[:, 1]),
             tilts,
-            outs.pos,
-            outs.vel,
-            outs.euler,
-            outs.gbias,
-            outs.abias,
-            outs.inputs,
+            *outs.per_sample(),
         )
 
     def detrend() -> None:
-        zvc.detrend_kernel(t, still, outs.vel.copy(), outs.pos)
+        zvc.detrend_kernel(t, still, outs.vel_w.copy(), outs.pos_w)
 
     def record() -> None:
         Trajectory(
             t,
-            outs.pos,
-            outs.vel,
-            outs.euler,
+            outs.pos_w,
+            outs.vel_w,
+            outs.euler_rad,
             still,
-            gyro_bias_b_radps=outs.gbias,
-            accel_bias_w_mps2=outs.abias,
+            gyro_bias_b_radps=outs.gyro_bias_b,
+            accel_bias_w_mps2=outs.accel_bias_w,
         )
 
     res = {"calibrate (static period)": median_time(lambda: calibrate(log), repeat)}
