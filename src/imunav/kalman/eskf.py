@@ -28,10 +28,9 @@ from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation
 
 from imunav.frames import euler_to_quat_wxyz
-from imunav.kalman.eskf_batch import eskf_kernel, eskf_rts_backward
+from imunav.kalman.eskf_batch import eskf_kernel, eskf_rts_apply, eskf_rts_backward
 from imunav.kalman.eskf_kernels import (
     C_P,
     C_PHI,
@@ -60,7 +59,6 @@ from imunav.kalman.eskf_kernels import (
     X_BA,
     X_BG,
     X_POS,
-    X_VEL,
 )
 from imunav.kalman.eskf_settings import (
     EskfSettings,
@@ -309,27 +307,17 @@ def eskf_smooth(
     std = np.zeros((m, ERR_SIZE))
     if m > 0:
         eskf_rts_backward(store_phi, store_pp, store_pf, store_dx, m, corr, std)
-    ks = store_k[:m]
-    n = t.size
-    idx = np.arange(n)
-    e = np.clip(np.searchsorted(ks, idx, side="right") - 1, 0, m - 1)
-    nxt = np.minimum(e + 1, m - 1)
-    at_epoch = (ks[e] == idx) | (e == m - 1)
-    t_e = t[ks[e]]
-    t_n = t[ks[nxt]]
-    span = np.where(t_n > t_e, t_n - t_e, 1.0)
-    frac = np.where(at_epoch, 0.0, (t - t_e) / span)[:, None]
-    c = (1.0 - frac) * corr[e] + frac * (corr[nxt] + store_dx[nxt])
-    s = (1.0 - frac) * std[e] + frac * std[nxt]
-    rot = Rotation.from_rotvec(c[:, X_ATT : X_ATT + 3]) * Rotation.from_euler("ZYX", out.euler_rad[:, ::-1])
+    ks = store_k[:m].copy()
+    pos, vel, euler, bg, ba, pos_std, vel_std = (np.array(a) for a in out[:7])
+    eskf_rts_apply(t, ks, corr, std, store_dx, pos, vel, euler, bg, ba, pos_std, vel_std)
     return EskfSmoothed(
-        out.pos_w_m + c[:, X_POS : X_POS + 3],
-        out.vel_w_mps + c[:, X_VEL : X_VEL + 3],
-        np.asarray(rot.as_euler("ZYX")[:, ::-1], dtype=np.float64),
-        out.gyro_bias_b_radps + c[:, X_BG : X_BG + 3],
-        out.accel_bias_b_mps2 + c[:, X_BA : X_BA + 3],
-        s[:, X_POS : X_POS + 3],
-        s[:, X_VEL : X_VEL + 3],
-        ks.copy(),
+        pos,
+        vel,
+        euler,
+        bg,
+        ba,
+        pos_std,
+        vel_std,
+        ks,
         out,
     )

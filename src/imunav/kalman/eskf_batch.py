@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from imunav._numba import kernel
+from imunav.frames import euler_to_quat
 from imunav.kalman.eskf_aiding import eskf_flight_aiding
 from imunav.kalman.eskf_kernels import (
     C_P,
@@ -79,6 +80,7 @@ from imunav.kalman.eskf_kernels import (
     X_VEL,
     eskf_predict,
     eskf_propagate_covariance,
+    quat_exp,
     quat_mul,
     quat_to_euler,
 )
@@ -371,3 +373,53 @@ def eskf_rts_backward(
         ps = 0.5 * (ps + ps.T)
         for i in range(ERR_SIZE):
             std_out[e, i] = math.sqrt(max(ps[i, i], 0.0))
+
+
+@kernel
+def eskf_rts_apply(
+    t_s: NDArray[np.float64],
+    ks: NDArray[np.int64],
+    corr: NDArray[np.float64],
+    std: NDArray[np.float64],
+    store_dx: NDArray[np.float64],
+    pos: NDArray[np.float64],
+    vel: NDArray[np.float64],
+    euler: NDArray[np.float64],
+    gyro_bias: NDArray[np.float64],
+    accel_bias: NDArray[np.float64],
+    pos_std: NDArray[np.float64],
+    vel_std: NDArray[np.float64],
+) -> None:
+    """The filtered per-sample outputs -> smoothed, in place, from the m epochs' corrections.
+
+    Sample k lies after epoch e (the last with ``ks[e] <= k``; 0 before the first); between e and
+    e+1 the correction is interpolated linearly in time from ``corr_e`` to ``corr_{e+1} + dx_{e+1}``
+    (the prediction just before epoch e+1), the std from ``std_e`` to ``std_{e+1}``; at an epoch and
+    after the last one, they are the epoch's. Applied as p + dp, v + dv, Exp(dtheta_w) rot_wb,
+    biases + dbias.
+    """
+    m = ks.shape[0]
+    c = np.empty(ERR_SIZE)
+    e = 0
+    for k in range(t_s.shape[0]):
+        while e + 1 < m and ks[e + 1] <= k:
+            e += 1
+        nx = min(e + 1, m - 1)
+        t_e = t_s[ks[e]]
+        t_n = t_s[ks[nx]]
+        frac = 0.0
+        if not (ks[e] == k or e == m - 1):
+            frac = (t_s[k] - t_e) / (t_n - t_e if t_n > t_e else 1.0)
+        for i in range(ERR_SIZE):
+            c[i] = (1.0 - frac) * corr[e, i] + frac * (corr[nx, i] + store_dx[nx, i])
+        for i in range(3):
+            pos[k, i] += c[X_POS + i]
+            vel[k, i] += c[X_VEL + i]
+            gyro_bias[k, i] += c[X_BG + i]
+            accel_bias[k, i] += c[X_BA + i]
+            pos_std[k, i] = (1.0 - frac) * std[e, X_POS + i] + frac * std[nx, X_POS + i]
+            vel_std[k, i] = (1.0 - frac) * std[e, X_VEL + i] + frac * std[nx, X_VEL + i]
+        qw, qx, qy, qz = euler_to_quat(euler[k, 0], euler[k, 1], euler[k, 2])
+        dw, dx, dy, dz = quat_exp(c[X_ATT], c[X_ATT + 1], c[X_ATT + 2])
+        qw, qx, qy, qz = quat_mul(dw, dx, dy, dz, qw, qx, qy, qz)
+        euler[k, 0], euler[k, 1], euler[k, 2] = quat_to_euler(qw, qx, qy, qz)
