@@ -76,13 +76,22 @@ def test_yaml_round_trip(tmp_path: Path) -> None:
         ("drag_per_s: [0.2, 0.1]\ndrag_std_mps2: yes\n", "must be a number"),
         ("- 1\n- 2\n", "expected a YAML mapping"),
         ("drag_per_s: [0.2, 0.1\n", "not valid YAML"),
+        ("drag_per_s: [0.2, 0.1]\nrotor_axes_b: abc\n", "rotor_axes_b must be 9 numbers"),
+        ("drag_per_s: [0.2, 0.1]\nrotor_axes_b: [[1, 0], [0, 1, 0]]\n", "rotor_axes_b must be 9 numbers"),
     ],
 )
 def test_bad_yaml_is_refused(tmp_path: Path, text: str, message: str) -> None:
     path = tmp_path / "drag.yaml"
     path.write_text(text, encoding="utf-8")
-    with pytest.raises(SettingsError, match=message):
+    with pytest.raises(SettingsError, match=message) as err:
         read_drag_yaml(path)
+    assert "\n" not in str(err.value)  # one line at the command line
+
+
+def test_vehicle_names_survive_the_file(tmp_path: Path) -> None:
+    for name in ['it\'s "x"', "back\\slash: and # hash", ""]:
+        model = DragModel(drag_per_s=np.array([0.2, 0.1]), vehicle=name)
+        assert read_drag_yaml(write_drag_yaml(model, tmp_path / "d.yaml")).vehicle == name
 
 
 def test_fit_recovers_the_simulated_airframe_exactly_without_sensor_errors() -> None:
@@ -143,6 +152,18 @@ def test_drag_bounds_the_drift_of_a_flight_that_never_rests() -> None:
     # the drag-aided flight counts as aided: valid, not "unaided since take-off"
     assert aided_traj.unaided_s is not None
     assert aided_traj.unaided_s.max() < 1.0
+
+
+def test_rejected_drag_does_not_count_as_aided() -> None:
+    # a model that contradicts the flight (mu 5 per s, 1 mm/s^2 noise) and no forcing: every drag
+    # update is refused by the gate, so the flight is as unaided as without drag
+    wrong = DragModel(drag_per_s=np.array([5.0, 5.0]), drag_std_mps2=0.001)
+    s = NavSettings(eskf=EskfSettings(drag=wrong, rest_force_after_s=np.inf))
+    traj = navigate(_flight(8)[0], "eskf", causal=True, settings=s)
+    updates = traj.meta["eskf_updates"]
+    assert updates["drag_rejected"] > 10 * updates["drag_accepted"]
+    assert traj.unaided_s is not None
+    assert traj.unaided_s.max() > 30.0  # the 60 s flight after take-off
 
 
 def test_without_drag_nothing_changes() -> None:
@@ -220,6 +241,9 @@ def test_cli_calibrate_then_fly_with_drag(tmp_path: Path) -> None:
     assert summary["method"] == "eskf"
     assert summary["flight"]["drag_accepted"] > 100
     assert (tmp_path / "t.csv").read_text().splitlines()[0].endswith(",valid,vel_std_mps")
+    plain = run("run", fly_dir / "imu0.csv", "-o", tmp_path / "p.csv")
+    assert plain.returncode == 0, plain.stderr
+    assert "flight " not in plain.stdout  # no flight aiding asked for: no flight line
     # refusals: one line, exit 2
     log = fly_dir / "imu0.csv"
     assert_one_line_error(

@@ -329,8 +329,8 @@ def add_no_static_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--drag",
         metavar="FILE",
-        help="rotor-drag aiding in flight for a multirotor (error-state filter): the drag.yaml of "
-        "'imunav calibrate-drag'",
+        help="rotor-drag aiding in flight for a multirotor: the drag.yaml of 'imunav calibrate-drag' "
+        "(the error-state filter only: other methods are run without it)",
     )
     p.add_argument(
         "--vertical-prior",

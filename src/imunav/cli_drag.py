@@ -51,7 +51,9 @@ def _cmd_calibrate_drag(args: argparse.Namespace, out: TextIO, *, read: ReadFn) 
     print(f"drag       mu_x, mu_y = {_vec(model.drag_per_s, '{:.4f}')} 1/s", file=out)
     print(
         f"rotor      thrust axis {_vec(model.thrust_axis_b)} (IMU frame), "
-        f"{fit['thrust_tilt_from_imu_z_deg']:.2f} deg from the IMU z axis",
+        f"{fit['thrust_tilt_from_that_axis_deg']:.2f} deg from the IMU {fit['thrust_nearest_imu_axis']} "
+        "axis; "
+        f"rotor x nearest the IMU {fit['rotor_x_nearest_imu_axis']} axis",
         file=out,
     )
     print(f"lever arm  {_vec(model.lever_arm_b_m)} m (IMU from the centre of mass, IMU frame)", file=out)

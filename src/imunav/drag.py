@@ -15,13 +15,13 @@ a flying multirotor's drift bounded without a rest. The model has no wind (indoo
 quadratic (ballistic) term.
 
 Frames: ``rotor_axes_b`` holds the rotor axes in the IMU frame as COLUMNS (x_r, y_r, z_r), i.e.
-``rot_br``; ``v_b = rot_br v_r``. The thrust axis of EuRoC's hexacopter is close to the IMU z, but
-its rotor x axis is ~20 deg from the IMU's: fitting drag on the IMU's own x/y mixes two drag
-coefficients.
+``rot_br``; ``v_b = rot_br v_r``. EuRoC's IMU is mounted with its x axis ~20 deg from the thrust
+axis: fitting drag on the IMU's own axes mixes thrust into the "drag" axes.
 """
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -38,7 +38,7 @@ __all__ = ["DragModel", "read_drag_yaml", "write_drag_yaml"]
 
 def _vector(name: str, value: Any, n: int) -> FloatArray:
     try:
-        arr = np.array(value, dtype=np.float64)
+        arr = np.array(value, dtype=np.float64).ravel()
     except (TypeError, ValueError) as err:
         raise SettingsError(f"drag model: {name} must be {n} numbers, got {value!r}") from err
     if arr.shape != (n,) or not np.all(np.isfinite(arr)):
@@ -80,8 +80,7 @@ class DragModel:
         if not np.all(mu > 0.0) or np.any(mu > 10.0):
             raise SettingsError(f"drag model: drag_per_s must be in (0, 10] 1/s, got {mu.tolist()}")
         object.__setattr__(self, "drag_per_s", mu)
-        axes = _vector("rotor_axes_b", np.asarray(self.rotor_axes_b, dtype=np.float64).ravel(), 9)
-        axes = axes.reshape(3, 3)
+        axes = _vector("rotor_axes_b", self.rotor_axes_b, 9).reshape(3, 3)
         if np.max(np.abs(axes.T @ axes - np.eye(3))) > 1e-6 or np.linalg.det(axes) < 0.0:
             raise SettingsError("drag model: rotor_axes_b must be a rotation (orthonormal columns, det +1)")
         object.__setattr__(self, "rotor_axes_b", axes)
@@ -132,7 +131,7 @@ def write_drag_yaml(model: DragModel, path: str | Path) -> Path:
     from ruamel.yaml import YAML
 
     lines = [_HEADER.rstrip("\n")]
-    lines.append(f"vehicle: {model.vehicle!r}" if model.vehicle else "vehicle: ''")
+    lines.append(f"vehicle: {json.dumps(model.vehicle)}")  # a JSON string is a YAML double-quoted scalar
     lines.append(f"drag_per_s: {_fmt(model.drag_per_s)}")
     lines.append("rotor_axes_b:")
     for row in model.rotor_axes_b:
@@ -170,7 +169,7 @@ def read_drag_yaml(path: str | Path) -> DragModel:
     except (OSError, UnicodeDecodeError) as err:
         raise SettingsError(f"{path}: cannot read the drag model: {err}") from err
     except YAMLError as err:
-        raise SettingsError(f"{path}: not valid YAML: {err}") from err
+        raise SettingsError(f"{path}: not valid YAML: {' '.join(str(err).split())}") from err
     if not isinstance(data, dict) or "drag_per_s" not in data:
         raise SettingsError(
             f"{path}: expected a YAML mapping with drag_per_s (imunav calibrate-drag writes one)"

@@ -5,15 +5,16 @@ specific force ``f_b``, its rate ``omega_b`` and the reference velocity in the I
 over the airborne part of the flight (from the reference's take-off to its landing, 1 s margins):
 
 1. the thrust axis ``z_r``: the direction of the mean specific force in flight, less the lever-arm
-   and drag terms of the fit below (three passes);
+   and drag terms of the fit below (three passes); the in-plane mean of the specific force
+   (accelerometer bias and thrust-axis tilt look alike) thus ends up in the axis;
 2. in the plane normal to it (any orthonormal basis ``e1, e2``), by linear least squares,
    ``f_plane = M v_plane + E (alpha x r + omega x (omega x r)) + c``: the 2 x 2 drag matrix ``M``,
    the lever arm ``r`` (3) and a per-flight offset ``c`` (accelerometer bias and a thrust-axis
-   misalignment look alike; neither is kept: the filter estimates its own bias). The CoM velocity
+   misalignment look alike; it is not kept: the filter estimates its own bias). The CoM velocity
    ``v_b - omega x r`` depends on ``r``: two passes;
 3. the rotor axes and mu_x, mu_y from the eigen-decomposition of ``(M + M^T) / 2`` (a drag matrix
    is symmetric negative definite in the rotor frame); the rotor x axis is the eigenvector nearest
-   the IMU's x axis.
+   the first IMU axis (x, else y) that is not the thrust-like one (``fit`` names it).
 
 The reference velocity is :meth:`~imunav.records.GroundTruth.velocity_at` (its own, or central
 differences of its positions); its attitude is slerped to the IMU's times.
@@ -37,6 +38,8 @@ __all__ = ["DragBlocks", "check_drag", "drag_blocks", "fit_drag"]
 TAKEOFF_DISTANCE_M = 0.1
 #: Left out after take-off and before landing (ground effect, spin-up), s.
 MARGIN_S = 1.0
+#: Fewest airborne blocks a fit takes (9 unknowns; the drag signal is small against the model error).
+MIN_BLOCKS = 100
 
 
 class DragBlocks(NamedTuple):
@@ -116,8 +119,9 @@ def drag_blocks(log: ImuLog, truth: GroundTruth, block_s: float = 0.05) -> DragB
 
 
 def _plane_basis(thrust_b: FloatArray) -> FloatArray:
-    """(2, 3) rows e1, e2: e1 the IMU x axis projected on the rotor plane, e2 = z x e1."""
-    ex = np.array([1.0, 0.0, 0.0]) if abs(thrust_b[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    """(2, 3) rows e1, e2 of the rotor plane: e1 the first IMU axis (x, else y) that is not the one
+    nearest the thrust, projected on the plane; e2 = thrust x e1."""
+    ex = np.eye(3)[1 if int(np.argmax(np.abs(thrust_b))) == 0 else 0]
     e1 = ex - (ex @ thrust_b) * thrust_b
     e1 /= np.linalg.norm(e1)
     return np.stack([e1, np.cross(thrust_b, e1)])
@@ -141,6 +145,11 @@ def fit_drag(
     b = drag_blocks(log, truth, block_s)
     use = b.airborne
     flight_s = float(use.sum()) * block_s
+    if use.sum() < MIN_BLOCKS:
+        raise CalibrationError(
+            f"only {int(use.sum())} airborne blocks of {block_s:g} s (need {MIN_BLOCKS}): a longer flight "
+            "or a shorter --block-s"
+        )
     if flight_s < min_flight_s:
         raise CalibrationError(
             f"only {flight_s:.1f} s airborne in the reference (need {min_flight_s:g} s): take-off is "
@@ -176,7 +185,7 @@ def fit_drag(
             f"the fitted drag matrix is not negative definite (eigenvalues {vals.round(4).tolist()}): "
             "no drag signal in this flight (too slow, or the reference does not match the IMU)"
         )
-    j = int(np.argmax(np.abs(vecs[0, :])))  # the eigenvector nearest e1 (the IMU x) is rotor x
+    j = int(np.argmax(np.abs(vecs[0, :])))  # rotor x: the eigenvector nearest e1 (an IMU axis)
     u = vecs[:, j] * math.copysign(1.0, vecs[0, j])
     x_r = u @ basis
     axes = np.stack([x_r, np.cross(axis, x_r), axis], axis=1)
@@ -187,13 +196,16 @@ def fit_drag(
     signal_r = (fp - sol[7:9]) @ rot2.T
     std = [float(s) for s in np.std(resid_r, axis=0)]
     asym = float(abs(mat[0, 1] - mat[1, 0]) / 2.0)
+    near = int(np.argmax(np.abs(axis)))
     fit = {
         "flight_s": round(flight_s, 2),
         "block_s": block_s,
         "r2_xy": [round(x, 4) for x in _r2(resid_r, signal_r)],
         "residual_std_mps2_xy": [round(x, 4) for x in std],
         "offset_mps2_plane": [round(float(x), 4) for x in sol[7:9]],
-        "thrust_tilt_from_imu_z_deg": round(math.degrees(math.acos(min(1.0, abs(axis[2])))), 3),
+        "thrust_nearest_imu_axis": "xyz"[near],
+        "thrust_tilt_from_that_axis_deg": round(math.degrees(math.acos(min(1.0, abs(axis[near])))), 3),
+        "rotor_x_nearest_imu_axis": "xyz"[int(np.argmax(np.abs(x_r)))],
         "antisymmetric_part_per_s": round(asym, 4),
     }
     return DragModel(

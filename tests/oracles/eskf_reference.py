@@ -333,7 +333,7 @@ def eskf_reference(
         if ref.predict(t_s[k], gyro_b[k], accel_b[k], cand):
             ref.propagate()
             status = ref.epoch()
-        no_flag = 5 if settings.drag is not None and ref.airborne else 0
+        no_flag = 5 if settings.drag is not None and ref.airborne and ref.drag_rejected_s == 0.0 else 0
         out["flag"][k] = no_flag if not cand else (4 if status == 0 else status)
         out["pos"][k] = ref.p
         out["vel"][k] = ref.v

@@ -32,7 +32,8 @@ def run_summary(log: ImuLog, traj: Trajectory) -> dict[str, Any]:
     if traj.meta.get("aiding"):
         out["aiding"] = traj.meta["aiding"]
     updates = traj.meta.get("eskf_updates")
-    if updates and (updates.get("drag_accepted") or updates.get("drag_rejected") or updates.get("takeoffs")):
+    aided = ("drag_accepted", "drag_rejected", "vertical_prior_updates")
+    if updates and any(updates.get(k) for k in aided):  # only when flight aiding was asked for
         out["flight"] = {k: updates[k] for k in _FLIGHT_KEYS if k in updates}
     if traj.valid is not None and traj.unaided_s is not None:
         out["valid_share"] = float(np.mean(traj.valid))

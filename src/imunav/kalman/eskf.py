@@ -155,7 +155,8 @@ class EskfOutput(NamedTuple):
 
     ``euler_rad`` (roll, pitch, yaw) of rot_wb = Rz Ry Rx; ``pos_std_m`` / ``vel_std_mps`` per axis
     from the last epoch's covariance; ``rest_flag`` (n,) int8: 0 not a candidate, 1 accepted, 2
-    rejected, 3 forced, 4 not yet decided, 5 in the air with drag aiding (not a candidate);
+    rejected, 3 forced, 4 not yet decided, 5 in the air with its last drag update accepted
+    (not a candidate);
     ``state`` the final state.
     """
 

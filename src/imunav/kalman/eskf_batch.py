@@ -31,6 +31,7 @@ from imunav.kalman.eskf_kernels import (
     N_BLOCK_REST_N,
     N_BLOCK_T,
     N_BLOCK_VEL,
+    N_DRAG_REJECTED_S,
     N_EPOCHS,
     N_GRAV_ACCEPTED,
     N_GRAV_REJECTED,
@@ -259,8 +260,8 @@ def eskf_kernel(
     k closes a covariance epoch). ``pos_std_out`` / ``vel_std_out`` are the per-axis sqrt of the
     diagonal of P at the last epoch. ``rest_flag_out[k]``: 0 not a candidate; for a candidate,
     the decision of the last rest block of its run (1 accepted, 2 rejected, 3 forced) or 4 while
-    none has been made yet; 5 not a candidate, in the air with drag aiding. The ``store_*``
-    arrays (length 0: not stored) receive, per epoch e
+    none has been made yet; 5 not a candidate, in the air, its last drag update accepted. The
+    ``store_*`` arrays (length 0: not stored) receive, per epoch e
     (e = 0 the initial state), the sample index, Phi since the previous epoch, P before and after
     the updates and the total injected correction (15,) — what the RTS smoother needs.
     """
@@ -323,7 +324,9 @@ def eskf_kernel(
                 )
                 store_dx[e, X_ATT], store_dx[e, X_ATT + 1], store_dx[e, X_ATT + 2] = d0, d1, d2
         if not cand:
-            rest_flag_out[k] = FLIGHT_DRAG if drag and nom[N_AIRBORNE] > 0.0 else REST_NONE
+            # in the air, aided while the last drag epoch was accepted (or forced)
+            aided = drag and nom[N_AIRBORNE] > 0.0 and nom[N_DRAG_REJECTED_S] == 0.0
+            rest_flag_out[k] = FLIGHT_DRAG if aided else REST_NONE
         elif status == REST_NONE:
             rest_flag_out[k] = REST_PENDING
         else:
