@@ -319,3 +319,14 @@ def test_run_prints_plausibility_warnings_in_the_summary(tmp_path: Path) -> None
     assert len(printed) == 1
     assert "gravity measured" in printed[0]
     assert any("gravity measured" in w for w in json.loads((tmp_path / "s.json").read_text())["warnings"])
+
+
+def test_run_detector_option_is_used_and_named(tmp_path: Path) -> None:
+    proc = run("run", SAMPLE, "--detector", "shoe", "--summary", tmp_path / "s.json")
+    assert proc.returncode == 0, proc.stderr
+    assert "(rest detector shoe)" in proc.stdout
+    assert json.loads((tmp_path / "s.json").read_text())["detector"] == "shoe"
+    assert "(rest detector std+mean)" in run("run", SAMPLE).stdout  # the default, named too
+    bad = run("run", SAMPLE, "--detector", "glrt")
+    assert bad.returncode == 2
+    assert "invalid choice: 'glrt'" in bad.stderr

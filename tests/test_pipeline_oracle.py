@@ -23,7 +23,7 @@ from imunav.pipeline import navigate
 from imunav.presets import PRESETS
 from imunav.records import ImuLog
 from imunav.settings import NavSettings
-from imunav.stationary import StationarySettings, steps_from_median
+from imunav.stationary import DETECTORS, StationarySettings, steps_from_median
 from imunav.streaming import NavChunk, Navigator
 from imunav.zvc import ZvcSettings
 from oracles.staged import OracleResult, navigate_oracle
@@ -61,7 +61,7 @@ def nav_settings(draw: st.DrawFn) -> NavSettings:
     s = PRESETS[base]
     stationary = replace(
         s.stationary,
-        detector=draw(st.sampled_from(["std+mean", "std"])),
+        detector=draw(st.sampled_from(DETECTORS)),
         std_factor=draw(st.sampled_from([s.stationary.std_factor, 2.0, 6.0])),
     )
     if draw(st.booleans()):  # explicit thresholds instead of the derived ones

@@ -9,7 +9,8 @@ from helpers import static_log
 from imunav import ImuLog
 from imunav.bias import bias_knots, knot_bias
 from imunav.calibrate import calibrate
-from imunav.stationary import StationarySettings, detect_stationary, stationary_runs, thresholds
+from imunav.runs import stationary_runs
+from imunav.stationary import StationarySettings, detect_stationary, thresholds
 from imunav.zvc import alg2_params, alg2_state, alg2_step, detrend_kernel
 
 

@@ -29,7 +29,7 @@ from imunav._types import BoolArray, FloatArray
 from imunav.calibrate import with_accel_bias
 from imunav.frames import quat_mul_rotvec
 from imunav.records import Calibration
-from imunav.stationary import stationary_runs
+from imunav.runs import stationary_runs
 
 # ---- gyro bias trend ----------------------------------------------------------------------------
 

@@ -12,6 +12,7 @@ import argparse
 import os
 import warnings
 from collections.abc import Callable, Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, NamedTuple, TextIO
 
@@ -252,6 +253,7 @@ def navigate_across_gaps(
 def add_preset_option(p: argparse.ArgumentParser) -> None:
     """``--preset`` (no default: :func:`preset_settings` chooses from the log)."""
     from imunav.presets import PRESETS
+    from imunav.stationary import DETECTORS
 
     p.add_argument(
         "--preset",
@@ -259,6 +261,12 @@ def add_preset_option(p: argparse.ArgumentParser) -> None:
         help="settings for the kind of motion: quad (the paper's) or foot (foot-mounted IMU); "
         "default: foot when the log shows a gait (heel strikes at a walking cadence, short stances), "
         "else quad",
+    )
+    p.add_argument(
+        "--detector",
+        choices=DETECTORS,
+        help="rest detector (default: the preset's, std+mean): std (the paper's Alg. 1), std+mean, "
+        "or Skog et al.'s shoe (GLRT), ared (gyro energy), mag (|f| - g); all on the static noise",
     )
 
 
@@ -271,7 +279,10 @@ def preset_settings(args: argparse.Namespace, log: Any) -> Any:
         name, why = choose_preset(log)
         args.preset = name
         args.preset_note = f"preset     {name} (chosen from the log: {why}; --preset forces one)"
-    return get_preset(args.preset)
+    settings = get_preset(args.preset)
+    if getattr(args, "detector", None) is not None:
+        settings = replace(settings, stationary=replace(settings.stationary, detector=args.detector))
+    return settings
 
 
 def print_preset_note(args: argparse.Namespace, out: TextIO) -> None:
@@ -346,8 +357,6 @@ _FLIGHT_AIDED_METHODS = ("eskf", "auto", "all")
 
 def flight_aiding_setup(args: argparse.Namespace, settings: Any) -> Any:
     """The settings with ``--drag`` / ``--vertical-prior`` applied to the error-state filter."""
-    from dataclasses import replace
-
     drag_path = getattr(args, "drag", None)
     sigma = getattr(args, "vertical_prior", None)
     if drag_path is None and sigma is None:
@@ -374,8 +383,6 @@ def no_static_setup(args: argparse.Namespace, settings: Any) -> tuple[Any, Calla
     applied, and with ``--no-static`` the calibration to use
     per navigated part (:func:`imunav.calibrate.assumed_calibration`), else None. Sets
     ``args.static_note`` (what was assumed) for the command to print."""
-    from dataclasses import replace
-
     settings = flight_aiding_setup(args, settings)
     path = getattr(args, "imu_yaml", None)
     if path:

@@ -52,6 +52,7 @@ from imunav.navbuffer import (
 from imunav.navloop import causal_kernel, offline_kernel
 from imunav.plausibility import plausibility_warnings
 from imunav.records import Calibration, ImuLog, Trajectory, hand_over
+from imunav.runs import run_bounds, run_tilts
 from imunav.settings import NavSettings
 from imunav.stationary import (
     centre_mask_kernel,
@@ -60,8 +61,6 @@ from imunav.stationary import (
     detector_state,
     min_run_samples,
     onset_mask_kernel,
-    run_bounds,
-    run_tilts,
     steps_from_median,
     window_samples,
 )
@@ -489,12 +488,13 @@ def navigate(
 
 
 def _checked(log: ImuLog, traj: Trajectory, calib: Calibration, s: NavSettings) -> Trajectory:
-    """``traj`` with its plausibility warnings (:mod:`imunav.plausibility`) announced and in its meta."""
+    """``traj`` with its plausibility warnings announced (:mod:`imunav.plausibility`); they and the
+    rest detector's name go in its meta, in place (nobody else holds ``traj``; a dataclasses.replace
+    would validate every array again: ~15 ms per 10^6 samples)."""
     source = log.meta.get("source", "the log")
     found = [f"{source}: {m}" for m in plausibility_warnings(log, traj, s.plausibility, calibration=calib)]
     for message in found:
         warnings.warn(message, ImuNavWarning, stacklevel=3)
-    if found:  # ``traj`` was made by this call and nobody else holds it: complete its meta in place
-        # (a dataclasses.replace would validate every array again: ~15 ms per 10^6 samples)
-        object.__setattr__(traj, "meta", {**traj.meta, "warnings": [*traj.meta.get("warnings", []), *found]})
+    warned = {"warnings": [*traj.meta.get("warnings", []), *found]} if found else {}
+    object.__setattr__(traj, "meta", {**traj.meta, "detector": s.stationary.detector, **warned})
     return traj

@@ -20,8 +20,9 @@ import numpy as np
 from imunav.errors import SettingsError
 from imunav.frames import STANDARD_GRAVITY_MPS2
 from imunav.records import ImuLog
+from imunav.runs import run_bounds
 from imunav.settings import NavSettings
-from imunav.stationary import StationarySettings, run_bounds
+from imunav.stationary import StationarySettings
 from imunav.zvc import ZvcSettings
 
 PRESETS: dict[str, NavSettings] = {

@@ -9,7 +9,24 @@ static period's own noise (per axis), so they work for any sensor, and can be gi
 Beyond the paper (default ``detector="std+mean"``): the standard deviation alone misses a
 constant-rate rotation or a constant-acceleration segment, so the window mean of the
 bias-corrected gyro and the window mean of |specific force| - g are tested too. ``"std"`` keeps
-the paper's test alone.
+the paper's test alone. The zero-velocity detectors of the foot-mounted literature (Skog, Händel,
+Nilsson, Rantakokko, "Zero-velocity detection - an algorithm evaluation", IEEE TBME 57(11),
+2010) are selectable too, each a statistic of the same window, normalised by the same per-axis
+thresholds ``th`` (``std_factor`` x the static noise std, with the floors), so that "below 1"
+reads as "below the thresholds on average":
+
+``"shoe"`` (SHOE / GLRT, Skog eq. 14)
+    ``(1/6) [sum_i mean(w_i^2) / th_gi^2 + (sum_i var(f_i) + (|mean f| - g)^2) / th_f^2] < 1``
+    with ``w`` the bias-corrected rate and ``th_f^2`` the mean of the accel thresholds squared:
+    the window's distance from "gravity along the mean specific force, no rotation".
+``"ared"`` (angular rate energy, Skog eq. 12)
+    ``(1/3) sum_i mean(w_i^2) / th_gi^2 < 1``: the gyro alone (blind to a steady translation).
+``"mag"`` (acceleration magnitude, Skog eq. 10)
+    ``mean((|f| - g)^2) / th_norm^2 < 1``: the accelerometer's magnitude alone (blind to a turn
+    in place and to a tilted steady acceleration, whose |f| is g to first order).
+
+At rest each statistic has an expected value of about (static std / th)^2 = 1/9 at the default
+``std_factor`` 3, so white noise alone almost never crosses 1.
 
 Windows are in seconds (converted with the median sample step) so detection works at any rate.
 
@@ -37,8 +54,11 @@ from numpy.typing import NDArray
 from imunav._numba import fdiv, kernel, ring_index
 from imunav._types import BoolArray, FloatArray
 from imunav.errors import SettingsError
-from imunav.frames import level_roll_pitch
 from imunav.records import Calibration
+
+#: The detectors, in the order of their code in the parameter array (``DP_MODE``).
+DETECTORS = ("std", "std+mean", "shoe", "ared", "mag")
+MODE_STD_MEAN, MODE_SHOE, MODE_ARED = 1, 2, 3
 
 
 @dataclass(frozen=True)
@@ -49,8 +69,10 @@ class StationarySettings:
     ----------
     window_s : float
         Window length, s (paper: n = 30 samples at 100 Hz = 0.3 s).
-    detector : {"std+mean", "std"}
-        ``"std"`` is the paper's test alone; ``"std+mean"`` also tests the window means.
+    detector : {"std+mean", "std", "shoe", "ared", "mag"}
+        ``"std"`` is the paper's test alone; ``"std+mean"`` also tests the window means;
+        ``"shoe"``, ``"ared"``, ``"mag"``: Skog et al.'s detectors (module docstring), on the
+        same thresholds.
     std_factor : float
         Threshold on each axis' windowed std = ``std_factor`` x that axis' static noise std.
     mean_factor : float
@@ -66,7 +88,7 @@ class StationarySettings:
     """
 
     window_s: float = 0.3
-    detector: Literal["std+mean", "std"] = "std+mean"
+    detector: Literal["std+mean", "std", "shoe", "ared", "mag"] = "std+mean"
     std_factor: float = 3.0
     mean_factor: float = 3.0
     gyro_floor_radps: float = 0.005
@@ -78,8 +100,8 @@ class StationarySettings:
     def __post_init__(self) -> None:
         if not self.window_s > 0:
             raise SettingsError(f"window_s must be > 0, got {self.window_s}")
-        if self.detector not in ("std+mean", "std"):
-            raise SettingsError(f"detector must be 'std+mean' or 'std', got {self.detector!r}")
+        if self.detector not in DETECTORS:
+            raise SettingsError(f"detector must be one of {', '.join(DETECTORS)}; got {self.detector!r}")
         for name in ("std_factor", "mean_factor"):
             if not getattr(self, name) > 0:
                 raise SettingsError(f"{name} must be > 0, got {getattr(self, name)}")
@@ -159,9 +181,9 @@ def thresholds(calib: Calibration, settings: StationarySettings) -> Thresholds:
 
 #: Parameter layout: std thresholds (gyro 3, accel 3), their squares x (1 - eps) and x (1 + eps),
 #: gyro mean thresholds (3), the |f| - g threshold, mu_0 (3), mean specific force (3), gravity,
-#: window (samples), and 1.0 when the window-mean tests are on (``detector="std+mean"``).
+#: window (samples), and the detector's index in :data:`DETECTORS`.
 DP_TH, DP_TH2LO, DP_TH2HI, DP_THMEAN, DP_THNORM = 0, 6, 12, 18, 21
-DP_MU0, DP_AMEAN, DP_GRAV, DP_W, DP_STDMEAN = 22, 25, 28, 29, 30
+DP_MU0, DP_AMEAN, DP_GRAV, DP_W, DP_MODE = 22, 25, 28, 29, 30
 DETECTOR_PARAMS_SIZE = 31
 #: State layout: samples seen, running sums (7), sums of squares (7), then the ring (w x 7).
 DS_K, DS_S, DS_S2, DS_RING = 0, 1, 8, 15
@@ -186,7 +208,7 @@ def detector_params(calib: Calibration, settings: StationarySettings, window: in
     dp[DP_AMEAN : DP_AMEAN + 3] = calib.accel_mean_b_mps2
     dp[DP_GRAV] = calib.gravity_mps2
     dp[DP_W] = window
-    dp[DP_STDMEAN] = 1.0 if settings.detector == "std+mean" else 0.0
+    dp[DP_MODE] = float(DETECTORS.index(settings.detector))
     return dp
 
 
@@ -224,42 +246,54 @@ def detect_step(
     """Push one raw sample (gyro rad/s, specific force m/s^2) in; True when the trailing window is at rest.
 
     Paper Alg. 1 lines 3-8 (windowed std below the threshold, per axis), plus the window means of
-    the bias-corrected gyro and of |f| - g when ``DP_STDMEAN`` is set. The signals are centred on
-    the static period's mean so the running sums stay small.
+    the bias-corrected gyro and of |f| - g (``"std+mean"``), or one of Skog's statistics
+    (``DP_MODE``: module docstring). The signals are centred on the static period's mean so the
+    running sums stay small.
     """
     # (parameters read into locals unconditionally: see imunav.pipeline._sample)
     w = int(dp[po + DP_W])
-    std_mean = dp[po + DP_STDMEAN] > 0.0
+    mode = int(dp[po + DP_MODE])
+    std_mean = mode == MODE_STD_MEAN
+    energy = mode >= MODE_SHOE
     th_norm = dp[po + DP_THNORM]
     th_m0 = dp[po + DP_THMEAN]
     th_m1 = dp[po + DP_THMEAN + 1]
     th_m2 = dp[po + DP_THMEAN + 2]
+    th0, th1, th2 = dp[po + DP_TH], dp[po + DP_TH + 1], dp[po + DP_TH + 2]
+    th3, th4, th5 = dp[po + DP_TH + 3], dp[po + DP_TH + 4], dp[po + DP_TH + 5]
+    a0, a1, a2 = dp[po + DP_AMEAN], dp[po + DP_AMEAN + 1], dp[po + DP_AMEAN + 2]
+    grav = dp[po + DP_GRAV]
     k = int(ds[so + DS_K])
     ds[so + DS_K] = k + 1
     slot = DS_RING + N_SIGNALS * ring_index(k, w)
     x0 = g0 - dp[po + DP_MU0]
     x1 = g1 - dp[po + DP_MU0 + 1]
     x2 = g2 - dp[po + DP_MU0 + 2]
-    x3 = f0 - dp[po + DP_AMEAN]
-    x4 = f1 - dp[po + DP_AMEAN + 1]
-    x5 = f2 - dp[po + DP_AMEAN + 2]
-    x6 = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2) - dp[po + DP_GRAV]
+    x3 = f0 - a0
+    x4 = f1 - a1
+    x5 = f2 - a2
+    x6 = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2) - grav
     cnt = float(min(k + 1, w))
     still = True
+    e_rate = 0.0  # sum_i mean(w_i^2) / th_gi^2
+    e_force = 0.0  # sum_i var(f_i) / th_fi^2
+    e_mag = 0.0  # mean((|f| - g)^2) / th_norm^2
+    m3 = m4 = m5 = 0.0  # window mean of the centred specific force
     for j in range(N_SIGNALS):
         v = x0
+        th = th0
         if j == 1:
-            v = x1
+            v, th = x1, th1
         elif j == 2:
-            v = x2
+            v, th = x2, th2
         elif j == 3:
-            v = x3
+            v, th = x3, th3
         elif j == 4:
-            v = x4
+            v, th = x4, th4
         elif j == 5:
-            v = x5
+            v, th = x5, th5
         elif j == 6:
-            v = x6
+            v, th = x6, th_norm
         s = ds[so + DS_S + j] + v
         s2 = ds[so + DS_S2 + j] + v * v
         if k >= w:
@@ -276,7 +310,17 @@ def detect_step(
                 s2 += x * x
         ds[so + DS_S + j] = s
         ds[so + DS_S2 + j] = s2
-        if still:
+        if energy:  # Skog's statistics: every window sum is needed
+            mu = fdiv(s, cnt)
+            var = max(fdiv(s2, cnt) - mu * mu, 0.0)
+            if j < 3:
+                e_rate += fdiv(var + mu * mu, th * th)
+            elif j < 6:
+                e_force += fdiv(var, th * th)
+                m3, m4, m5 = (mu, m4, m5) if j == 3 else ((m3, mu, m5) if j == 4 else (m3, m4, mu))
+            else:
+                e_mag = fdiv(var + mu * mu, th * th)
+        elif still:
             mu = fdiv(s, cnt)
             if j < 6:
                 still = _below(dp, po, j, max(fdiv(s2, cnt) - mu * mu, 0.0))
@@ -285,6 +329,15 @@ def detect_step(
                     still = abs(mu) < th_mean
             elif std_mean:
                 still = abs(mu) < th_norm
+    if mode == MODE_SHOE:
+        b0, b1, b2 = a0 + m3, a1 + m4, a2 + m5
+        gap = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2) - grav  # |mean f| - g
+        th_f2 = (th3 * th3 + th4 * th4 + th5 * th5) / 3.0
+        still = e_rate + e_force + fdiv(gap * gap, th_f2) < 6.0
+    elif mode == MODE_ARED:
+        still = e_rate < 3.0
+    elif energy:  # "mag"
+        still = e_mag < 1.0
     return still
 
 
@@ -421,53 +474,4 @@ def detect_stationary(
         centre_mask_kernel(raw, w, min_len, 0, out)
     else:
         onset_mask_kernel(raw, min_len, 0, out)
-    return out
-
-
-# ---- stationary runs ----------------------------------------------------------------------------
-
-
-@kernel
-def run_bounds(mask: NDArray[np.bool_]) -> NDArray[np.int64]:
-    """(start, stop) of the True runs of ``mask`` as an (m, 2) array (stop exclusive)."""
-    n = mask.shape[0]
-    m = 0
-    for k in range(n):
-        if mask[k] and (k == 0 or not mask[k - 1]):
-            m += 1
-    out = np.empty((m, 2), dtype=np.int64)
-    i = 0
-    for k in range(n):
-        if mask[k] and (k == 0 or not mask[k - 1]):
-            out[i, 0] = k
-        if mask[k] and (k == n - 1 or not mask[k + 1]):
-            out[i, 1] = k + 1
-            i += 1
-    return out
-
-
-def stationary_runs(mask: BoolArray) -> list[tuple[int, int]]:
-    """(start, stop) index pairs of the True runs of ``mask`` (stop exclusive)."""
-    return [(int(a), int(b)) for a, b in run_bounds(np.ascontiguousarray(mask, dtype=np.bool_))]
-
-
-@kernel
-def run_tilts(accel_b: NDArray[np.float64], runs: NDArray[np.int64]) -> NDArray[np.float64]:
-    """Roll, pitch (m, 2) of the mean specific force of each run (the gravity direction at rest).
-
-    The whole run's mean: a window crossing the run's edge would take the start or end of a
-    motion's acceleration for tilt.
-    """
-    out = np.empty((runs.shape[0], 2))
-    for r in range(runs.shape[0]):
-        a, b = runs[r, 0], runs[r, 1]
-        s0 = 0.0
-        s1 = 0.0
-        s2 = 0.0
-        for k in range(a, b):
-            s0 += accel_b[k, 0]
-            s1 += accel_b[k, 1]
-            s2 += accel_b[k, 2]
-        cnt = float(b - a)
-        out[r, 0], out[r, 1] = level_roll_pitch(s0 / cnt, s1 / cnt, s2 / cnt)
     return out

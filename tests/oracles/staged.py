@@ -58,7 +58,7 @@ def trailing_mean_var(x: FloatArray, window: int) -> tuple[FloatArray, FloatArra
 
 
 def trailing_detector(log: ImuLog, calib: Calibration, s: NavSettings, window: int) -> BoolArray:
-    """Paper Alg. 1 (+ the window means of ``detector="std+mean"``) on trailing windows."""
+    """Paper Alg. 1 (+ the window means of ``detector="std+mean"``), or SHOE/ARED/MAG, on trailing windows."""
     g, f = log.gyro_b_radps, log.accel_b_mps2
     sig = np.column_stack(
         (
@@ -69,9 +69,21 @@ def trailing_detector(log: ImuLog, calib: Calibration, s: NavSettings, window: i
     )
     mean, var = trailing_mean_var(sig, window)
     th = thresholds(calib, s.stationary)
+    detector = s.stationary.detector
+    # Skog et al. 2010's statistics, normalised by the same thresholds (imunav.stationary)
+    rate_energy = np.sum((var[:, :3] + mean[:, :3] ** 2) / th.gyro_std_radps**2, axis=1)
+    if detector == "ared":
+        return np.asarray(rate_energy < 3.0, dtype=bool)
+    if detector == "mag":
+        return np.asarray((var[:, 6] + mean[:, 6] ** 2) / th.accel_norm_mps2**2 < 1.0, dtype=bool)
+    if detector == "shoe":
+        force_var = np.sum(var[:, 3:6] / th.accel_std_mps2**2, axis=1)
+        gap = np.linalg.norm(mean[:, 3:6] + calib.accel_mean_b_mps2, axis=1) - calib.gravity_mps2
+        shoe = rate_energy + force_var + gap**2 / np.mean(th.accel_std_mps2**2)
+        return np.asarray(shoe < 6.0, dtype=bool)
     std = np.sqrt(var)
     still = np.all(std[:, :3] < th.gyro_std_radps, axis=1) & np.all(std[:, 3:6] < th.accel_std_mps2, axis=1)
-    if s.stationary.detector == "std+mean":
+    if detector == "std+mean":
         still &= np.all(np.abs(mean[:, :3]) < th.gyro_mean_radps, axis=1)
         still &= np.abs(mean[:, 6]) < th.accel_norm_mps2
     return np.asarray(still, dtype=bool)

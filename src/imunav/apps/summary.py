@@ -26,6 +26,7 @@ def run_summary(log: ImuLog, traj: Trajectory) -> dict[str, Any]:
         "distance_m": traj.path_length_m,
         "straight_line_m": float(np.linalg.norm(traj.pos_w_m[-1] - traj.pos_w_m[0])),
         "stationary_share": float(np.mean(traj.stationary)),
+        "detector": traj.meta.get("detector"),
         "warnings": list(dict.fromkeys([*log.meta.get("warnings", []), *traj.meta.get("warnings", [])])),
         "gaps": [list(map(float, g)) for g in log.meta.get("gaps", [])],
     }
@@ -81,7 +82,8 @@ def format_summary(summary: dict[str, Any]) -> str:
         f"final pos  {vec(summary['final_pos_w_m'])} m (world), attitude "
         f"{vec(summary['final_euler_deg'], '{:+.2f}')} deg",
         f"distance   {summary['distance_m']:.3f} m travelled, {summary['straight_line_m']:.3f} m from start",
-        f"stationary {100 * summary['stationary_share']:.1f} % of the time",
+        f"stationary {100 * summary['stationary_share']:.1f} % of the time"
+        + (f" (rest detector {summary['detector']})" if summary.get("detector") else ""),
     ]
     if "aiding" in summary:
         lines.append(f"aiding     {summary['aiding']}")

@@ -35,6 +35,7 @@ from imunav import NavSettings, navigate
 from imunav.errors import ImuNavError
 from imunav.records import FloatArray, GroundTruth, ImuLog, Trajectory
 from imunav.report.document import markdown_table
+from imunav.stationary import DETECTORS, StationarySettings
 
 
 @dataclass(frozen=True)
@@ -234,7 +235,6 @@ def _variant_settings() -> dict[str, tuple[str, NavSettings | None]]:
     from dataclasses import replace
 
     from imunav.kalman import GyroKfSettings
-    from imunav.stationary import StationarySettings
     from imunav.zvc import ZvcSettings
 
     base = NavSettings()
@@ -323,8 +323,10 @@ def run_acceptance(
     fusion: bool = True,
     progress: Callable[[str], None] | None = None,
     errors: Any = None,
+    settings: NavSettings | None = None,
 ) -> dict[str, Any]:
-    """Scores of every method on every check over seeds 0 .. seeds-1; one simulation per (check, seed).
+    """Scores of every method (with ``settings``) on every check over seeds 0 .. seeds-1; one
+    simulation per (check, seed).
 
     A method that raises :class:`~imunav.errors.ImuNavError` on a case scores NaN and is counted
     in ``failures``. On the long flight imufusion's AHRS (when installed and ``fusion``) is scored too.
@@ -352,7 +354,7 @@ def run_acceptance(
             log, truth = simulate_case(check, seed, errors)
             for method in methods:
                 try:
-                    scores[method].append(check.score(navigate(log, method), truth))
+                    scores[method].append(check.score(navigate(log, method, settings), truth))
                 except ImuNavError:
                     scores[method].append(math.nan)
             if FUSION in scores:
@@ -439,11 +441,8 @@ def result_table(result: dict[str, Any]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m imunav.report.acceptance [SEEDS] [--methods a,b] [--long-s S] [--json PATH]``.
-
-    Prints the markdown table of :func:`result_table` and writes the scores and statistics as JSON
-    (default ``out/acceptance.json``). ``--variants`` prints the older settings-variant table instead.
-    """
+    """``python -m imunav.report.acceptance [SEEDS] [--methods a,b] [--detector D] [--json PATH]``: the
+    :func:`result_table` markdown and the scores as JSON (``--variants``: the settings-variant table)."""
     import argparse
     import json
     import sys
@@ -459,6 +458,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-fusion", action="store_true", help="skip imufusion's AHRS")
     parser.add_argument("--variants", action="store_true", help="the settings-variant table (core checks)")
     parser.add_argument("--noise-only", action="store_true", help="sensor white noise only: the noise floor")
+    parser.add_argument("--detector", choices=DETECTORS, help="rest detector (default: the settings')")
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     t0 = time.perf_counter()
     if args.variants:
@@ -472,6 +472,7 @@ def main(argv: list[str] | None = None) -> int:
     def progress(name: str) -> None:
         print(f"  done {name} ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
 
+    chosen = NavSettings(stationary=StationarySettings(detector=args.detector)) if args.detector else None
     result = run_acceptance(
         args.seeds,
         methods,
@@ -480,6 +481,7 @@ def main(argv: list[str] | None = None) -> int:
         fusion=not args.no_fusion,
         progress=progress,
         errors=noise_only_errors() if args.noise_only else None,
+        settings=chosen,
     )
     elapsed = time.perf_counter() - t0
     print(f"Monte-Carlo acceptance, {args.seeds} seeds per check: median (90th percentile)\n")

@@ -9,7 +9,7 @@ import numpy as np
 
 from imunav.errors import SettingsError
 from imunav.records import BoolArray, FloatArray, ImuLog, Trajectory
-from imunav.stationary import stationary_runs
+from imunav.runs import stationary_runs
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
