@@ -80,7 +80,9 @@ def stages(log: ImuLog, repeat: int) -> dict[str, float]:
     knots: list[Any] = []
 
     def detect() -> None:
-        stationary.detect_kernel(g, a, dp, stationary.detector_state(w), raw)
+        stationary.detect_kernel(
+            stationary.detector_token(s.stationary), g, a, dp, stationary.detector_state(w), raw
+        )
 
     def mask() -> None:
         stationary.centre_mask_kernel(raw, w, 200, cal_hi, still)
@@ -109,7 +111,7 @@ def stages(log: ImuLog, repeat: int) -> dict[str, float]:
         )
 
     def detrend() -> None:
-        zvc.detrend_kernel(t, still, outs.vel_w.copy(), outs.pos_w)
+        zvc.detrend_kernel(t, still, outs.vel_w.copy(), outs.pos_w, 20.0)
 
     def record() -> None:
         Trajectory(

@@ -8,6 +8,7 @@ a rule (a wrong sample, window or sign moves the outputs by more than the sensor
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -69,6 +70,7 @@ def nav_settings(draw: st.DrawFn) -> NavSettings:
     zvc = ZvcSettings(
         mode=draw(st.sampled_from(["zupt", "literal"])),
         detrend=draw(st.booleans()),
+        max_detrend_s=draw(st.sampled_from([20.0, 1.5, math.inf])),
         pose_accel_bias=draw(st.booleans()),
     )
     gyro_kf = GyroKfSettings(tilt_source=draw(st.sampled_from(["gravity", "hold"])))

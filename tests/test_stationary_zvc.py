@@ -79,7 +79,7 @@ def test_detrending_removes_a_linear_velocity_drift_exactly() -> None:
     drift[seg, :] = 0.05 * (t[seg, None] - t[seg][0] + 0.01) * np.array([1.0, -2.0, 0.5])
     got = true_vel + drift
     pos = np.empty_like(got)
-    detrend_kernel(t, still, got, pos)
+    assert detrend_kernel(t, still, got, pos, 20.0) == (1, 0, 0.0)
     np.testing.assert_allclose(got, true_vel, atol=1e-12)
     assert pos[-1, 0] == pytest.approx(8 / np.pi, rel=1e-4)  # integral of the half sine, trapezoid error
 
@@ -102,3 +102,42 @@ def test_gyro_bias_trend_is_linear_between_rest_periods() -> None:
     expect = b0 + (b1 - b0) * (t[moving] - t0) / (t1 - t0)
     np.testing.assert_allclose(got[moving, 0], expect, atol=1e-15)
     np.testing.assert_allclose(got[moving, 1], -expect, atol=1e-15)
+
+
+def test_detrending_leaves_a_segment_longer_than_the_bound_as_filtered() -> None:
+    """issue 9: a 40 s segment ending in a (wrongly called) rest with 1 m/s left is not ramped back
+    over its 40 s; the 4 s segment before it still is. Fails on the unbounded detrending."""
+    t = np.arange(0, 60, 0.01)
+    still = (t < 2) | ((t > 6) & (t < 8)) | (t > 48)
+    vel = np.zeros((t.size, 3))
+    short = (t >= 2) & (t <= 6)
+    long_ = (t >= 8) & (t <= 48)
+    vel[short, 0] = 0.05 * (t[short] - 1.99)  # a drift linear from the last rest sample: removed exactly
+    vel[long_, 1] = 1.0  # a real velocity, cut by the rest call at 48 s
+    got, pos = vel.copy(), np.empty_like(vel)
+    done, kept, longest = detrend_kernel(t, still, got, pos, 20.0)
+    assert (done, kept) == (1, 1)
+    assert longest == pytest.approx(48.0 - 7.99, abs=0.02)
+    np.testing.assert_allclose(got[short], 0.0, atol=1e-12)
+    np.testing.assert_array_equal(got[long_], vel[long_])
+    assert pos[-1, 1] == pytest.approx(40.0, abs=0.02)  # not spread back: 1 m/s for 40 s
+    unbounded = vel.copy()
+    assert detrend_kernel(t, still, unbounded, pos, np.inf)[:2] == (2, 0)
+    assert pos[-1, 1] == pytest.approx(20.0, abs=0.05)  # what the ramp did to the same flight
+
+
+def test_the_summary_says_which_segments_were_detrended() -> None:
+    from imunav.apps.summary import format_summary, run_summary
+    from imunav.pipeline import navigate
+
+    log = static_log(40.0, seed=3)
+    gyro = np.array(log.gyro_b_radps)
+    gyro[(log.t_s > 3) & (log.t_s < 7), 2] += 0.3  # a 4 s turn, then a 23 s one
+    gyro[(log.t_s > 10) & (log.t_s < 33), 2] -= 0.3
+    log = ImuLog(log.t_s, gyro, log.accel_b_mps2, {"source": "two turns"})
+    traj = navigate(log, "kf-zvc")
+    d = traj.meta["detrending"]
+    assert (d["segments"], d["kept_filtered"], d["max_s"]) == (1, 1, 20.0)
+    assert 23.0 < d["longest_kept_s"] < 23.5
+    text = format_summary(run_summary(log, traj))
+    assert "1 moving segment(s) detrended offline; 1 longer than 20 s (up to 23." in text

@@ -24,8 +24,14 @@ from imunav.kalman.eskf import (
 from imunav.navstate import NavChunk
 from imunav.pipeline import detector_windows
 from imunav.records import Calibration, ImuLog
+from imunav.runs import onset_chunk_kernel
 from imunav.settings import NavSettings
-from imunav.stationary import detect_kernel, detector_params, detector_state, onset_chunk_kernel
+from imunav.stationary import (
+    detect_kernel,
+    detector_params,
+    detector_state,
+    detector_token,
+)
 from imunav.validity import validity_kernel, validity_params, validity_state
 
 __all__ = ["EskfStream"]
@@ -50,6 +56,7 @@ class EskfStream:
         self._eskf = s.eskf if s.eskf_noise == "given" else settings_from_calibration(calib, s.eskf)
         w, self._min_len = detector_windows(log.t_s, s, cal_hi, True)
         self._dp = detector_params(calib, s.stationary, w)
+        self._token = detector_token(s.stationary)
         self._ds = detector_state(w)
         self._cal_hi = cal_hi
         self._k = 0  # global index of the next sample
@@ -64,7 +71,7 @@ class EskfStream:
         """The estimates after each sample of a chunk (times (m,), readings (m, 3), float64)."""
         m = t_s.size
         raw = np.empty(m, dtype=np.bool_)
-        detect_kernel(gyro_b, accel_b, self._dp, self._ds, raw)
+        detect_kernel(self._token, gyro_b, accel_b, self._dp, self._ds, raw)
         candidate = np.empty(m, dtype=np.bool_)
         onset_chunk_kernel(raw, self._min_len, self._k, self._cal_hi, self._run, candidate)
         self._k += m

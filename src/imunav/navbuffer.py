@@ -20,7 +20,7 @@ from imunav._types import FloatArray
 from imunav.kalman.kernels import ACCEL_PARAMS_SIZE, ACCEL_STATE_SIZE, GYRO_PARAMS_SIZE, GYRO_STATE_SIZE
 from imunav.methods import Method
 from imunav.settings import NavSettings
-from imunav.stationary import DETECTOR_PARAMS_SIZE
+from imunav.stationary import DETECTOR_PARAMS_SIZE, S_ENERGY, detector_token
 from imunav.strapdown import STRAPDOWN_STATE_SIZE
 
 # ---- the composer's own block: switches, constants, per-run state -------------------------------
@@ -34,7 +34,8 @@ NAV_SIZE = 40
 
 #: The method's stages, as bits of a code that the kernels see as the ndim - 1 of a zero-size
 #: ``token`` array (:func:`method_token`): numba compiles (and caches) one version of each kernel
-#: per method, with the stages the method does not run removed from the loop.
+#: per method, with the stages the method does not run removed from the loop (and the bit
+#: ``stationary.S_ENERGY`` = 16 when the rest detector is one of Skog's).
 S_KALMAN, S_LOWPASS, S_LITERAL, S_ZVC = 1, 2, 4, 8
 
 
@@ -43,6 +44,7 @@ def method_token(method: Method, settings: NavSettings) -> NDArray[np.float64]:
     code = S_KALMAN * method.kalman + S_LOWPASS * method.lowpass + S_ZVC * method.zvc
     if method.zvc and settings.zvc.mode == "literal":
         code += S_LITERAL
+    code += (detector_token(settings.stationary).ndim - 1) & S_ENERGY  # Skog's rest statistics
     return np.empty((0,) * (1 + code))
 
 

@@ -67,7 +67,8 @@ from imunav.navbuffer import (
     offsets,
     switches,
 )
-from imunav.stationary import DS_K, detect_step, onset_step
+from imunav.runs import onset_step
+from imunav.stationary import DS_K, detect_step
 from imunav.strapdown import (
     SD_POS,
     SD_VEL,
@@ -237,7 +238,7 @@ def _causal_sample(
     mu0 = buf[on + N_MU0]
     mu1 = buf[on + N_MU0 + 1]
     mu2 = buf[on + N_MU0 + 2]
-    raw = detect_step(buf, odp, buf, ods, g0, g1, g2, f0, f1, f2)
+    raw = detect_step(token, buf, odp, buf, ods, g0, g1, g2, f0, f1, f2)
     run, still = onset_step(run, in_static, raw, min_len)
     tilt_roll = 0.0
     tilt_pitch = 0.0

@@ -13,8 +13,8 @@ Per sample (:func:`_sample`, the loop body every kernel below runs)::
 Offline (:func:`navigate`): pass A runs the detector over the log (trailing windows), the mask is
 centred and short runs removed; the gyro bias knots and the accelerometer bias from rest poses
 are found (imunav.bias); pass B runs :func:`_sample` per sample; pass C detrends the velocity
-(zvc.detrend_kernel, §2.3). Causal (``causal=True`` and the streaming Navigator): one pass of
-:func:`_causal_sample` = detector step -> onset rule -> :func:`_sample`.
+(zvc.detrend, §2.3, segments up to max_detrend_s). Causal (``causal=True`` and the streaming
+Navigator): one pass of :func:`_causal_sample` = detector step -> onset rule -> :func:`_sample`.
 
 Every stage owns its parameters and state (small float64 arrays, layouts in its module). They
 travel together in one buffer (:class:`Blocks`: a header of (start, stop) offsets, then each
@@ -52,21 +52,20 @@ from imunav.navbuffer import (
 from imunav.navloop import causal_kernel, offline_kernel
 from imunav.plausibility import plausibility_warnings
 from imunav.records import Calibration, ImuLog, Trajectory, hand_over
-from imunav.runs import run_bounds, run_tilts
+from imunav.runs import centre_mask_kernel, onset_mask_kernel, run_bounds, run_tilts
 from imunav.settings import NavSettings
 from imunav.stationary import (
-    centre_mask_kernel,
     detect_kernel,
     detector_params,
     detector_state,
+    detector_token,
     min_run_samples,
-    onset_mask_kernel,
     steps_from_median,
     window_samples,
 )
 from imunav.strapdown import lowpass_params, lowpass_state, strapdown_state
 from imunav.validity import validity_kernel, validity_params, validity_state
-from imunav.zvc import alg2_params, alg2_state, detrend_kernel
+from imunav.zvc import alg2_params, alg2_state, detrend
 
 __all__ = ["NavSettings", "causal_buffer", "navigate", "run_causal"]
 
@@ -217,7 +216,7 @@ def _offline(
         mu0_w = _literal_static_mean(lambda stop: run(stop, None, True), cal_hi)
     o = run(n, mu0_w)
     if offline_zvc and s.zvc.mode == "zupt":
-        detrend_kernel(t, still, o.vel_w, o.pos_w)  # pass C
+        extra["detrending"] = detrend(t, still, o.vel_w, o.pos_w, s.zvc)  # pass C
     o.still = still
     return _trajectory(log, calib, m, s, o, False, {**extra, "zvc_mode": s.zvc.mode})
 
@@ -347,9 +346,8 @@ def rest_candidates(log: ImuLog, calib: Calibration, s: NavSettings, cal_hi: int
     """Pass A, the detector's rest mask (paper Alg. 1): centred offline, trailing + onset rule causally."""
     w, min_len = detector_windows(log.t_s, s, cal_hi, causal)
     raw = np.empty(log.t_s.size, dtype=np.bool_)
-    detect_kernel(
-        log.gyro_b_radps, log.accel_b_mps2, detector_params(calib, s.stationary, w), detector_state(w), raw
-    )
+    dp, ds = detector_params(calib, s.stationary, w), detector_state(w)
+    detect_kernel(detector_token(s.stationary), log.gyro_b_radps, log.accel_b_mps2, dp, ds, raw)
     out = np.empty(log.t_s.size, dtype=np.bool_)
     if causal:
         onset_mask_kernel(raw, min_len, cal_hi, out)

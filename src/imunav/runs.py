@@ -1,7 +1,9 @@
-"""Stationary runs: the (start, stop) bounds of a rest mask and the gravity direction of each run.
+"""Rest masks and stationary runs: from the detector's trailing-window decisions to the mask
+(offline: centred, short runs removed; causal: the onset rule), and the (start, stop) bounds of a
+mask's runs with the gravity direction of each.
 
-Used by the offline pipeline (tilt measured against each run's mean specific force), the bias
-trend (one knot per run), the preset choice (stance lengths) and the plots (shading).
+The runs serve the offline pipeline (tilt measured against each run's mean specific force), the
+bias trend (one knot per run), the preset choice (stance lengths) and the plots (shading).
 """
 
 from __future__ import annotations
@@ -13,7 +15,77 @@ from imunav._numba import kernel
 from imunav._types import BoolArray
 from imunav.frames import level_roll_pitch
 
-__all__ = ["run_bounds", "run_tilts", "stationary_runs"]
+__all__ = [
+    "centre_mask_kernel",
+    "onset_chunk_kernel",
+    "onset_mask_kernel",
+    "onset_step",
+    "run_bounds",
+    "run_tilts",
+    "stationary_runs",
+]
+
+
+@kernel(inline="always")
+def onset_step(run: float, in_static: bool, raw: bool, min_len: float) -> tuple[float, bool]:
+    """Causal onset rule: (samples at rest in a row, at rest) after one sample.
+
+    A sample is at rest when the last ``min_len`` samples all were (static-period samples count,
+    and are at rest themselves).
+    """
+    run = run + 1.0 if (in_static or raw) else 0.0
+    return run, in_static or (raw and run >= min_len)
+
+
+@kernel
+def centre_mask_kernel(
+    raw: NDArray[np.bool_], w: int, min_len: int, cal_hi: int, out: NDArray[np.bool_]
+) -> None:
+    """Offline mask from the trailing one: moved back by w // 2, short runs removed, [0, cal_hi) at rest.
+
+    The first short windows take the first full window's value; the end repeats the last value;
+    at-rest runs shorter than ``min_len`` samples become motion.
+    """
+    n = raw.shape[0]
+    shift = w // 2
+    first = raw[w - 1] if n >= w else False
+    for k in range(n):
+        j = min(k + shift, n - 1)
+        out[k] = first if j < w - 1 else raw[j]
+    k = 0
+    while k < n:
+        if out[k]:
+            a = k
+            while k < n and out[k]:
+                k += 1
+            if k - a < min_len:
+                out[a:k] = False
+        else:
+            k += 1
+    out[: min(cal_hi, n)] = True
+
+
+@kernel
+def onset_chunk_kernel(
+    raw: NDArray[np.bool_],
+    min_len: int,
+    k0: int,
+    cal_hi: int,
+    run_state: NDArray[np.float64],
+    out: NDArray[np.bool_],
+) -> None:
+    """Causal mask of a chunk whose first sample has global index ``k0`` (:func:`onset_step` per
+    sample; the run length is carried in ``run_state[0]``, so chunks give the whole log's mask)."""
+    run = run_state[0]
+    for k in range(raw.shape[0]):
+        run, out[k] = onset_step(run, k0 + k < cal_hi, raw[k], float(min_len))
+    run_state[0] = run
+
+
+@kernel
+def onset_mask_kernel(raw: NDArray[np.bool_], min_len: int, cal_hi: int, out: NDArray[np.bool_]) -> None:
+    """Causal mask of a whole log from the trailing one."""
+    onset_chunk_kernel(raw, min_len, 0, cal_hi, np.zeros(1), out)
 
 
 @kernel

@@ -37,7 +37,7 @@ pipeline calls the step per sample; :func:`detect_stationary` is its batch form.
 (causal) mask at sample k uses the min(k + 1, w) samples up to k; the offline mask is that mask
 moved back by w // 2 (centred windows; the first samples take the first full window's value),
 and at-rest runs shorter than ``min_stationary_s`` become motion. Causally a sample is at rest
-once the last ``min_stationary_s`` all were (:func:`onset_step`). The plain numpy version of these
+once the last ``min_stationary_s`` all were (:func:`imunav.runs.onset_step`). The plain numpy version of these
 rules is the test oracle (``tests/oracles``).
 """
 
@@ -55,10 +55,14 @@ from imunav._numba import fdiv, kernel, ring_index
 from imunav._types import BoolArray, FloatArray
 from imunav.errors import SettingsError
 from imunav.records import Calibration
+from imunav.runs import centre_mask_kernel, onset_mask_kernel
 
 #: The detectors, in the order of their code in the parameter array (``DP_MODE``).
 DETECTORS = ("std", "std+mean", "shoe", "ared", "mag")
-MODE_STD_MEAN, MODE_SHOE, MODE_ARED = 1, 2, 3
+MODE_SHOE, MODE_ARED = 2, 3
+#: A bit of the kernels' token (``ndim - 1`` of a zero-size array, as
+#: :func:`imunav.navbuffer.method_token`): Skog's statistics compiled in (shoe, ared, mag).
+S_ENERGY = 16
 
 
 @dataclass(frozen=True)
@@ -105,6 +109,11 @@ class StationarySettings:
         for name in ("std_factor", "mean_factor"):
             if not getattr(self, name) > 0:
                 raise SettingsError(f"{name} must be > 0, got {getattr(self, name)}")
+
+
+def detector_token(settings: StationarySettings) -> NDArray[np.float64]:
+    """The token of :func:`detect_kernel` for ``settings.detector`` (:data:`S_ENERGY` for Skog's)."""
+    return np.empty((0,) * (1 + (S_ENERGY if DETECTORS.index(settings.detector) >= MODE_SHOE else 0)))
 
 
 @dataclass(frozen=True)
@@ -231,7 +240,51 @@ def _below(dp: NDArray[np.float64], po: int, i: int, var: float) -> bool:
 
 
 @kernel(inline="always")
+def _push(
+    ds: NDArray[np.float64], so: int, slot: int, k: int, w: int, j: int, v: float
+) -> tuple[float, float]:
+    """Signal ``j``'s window sum and sum of squares after sample ``k`` (value ``v``) comes in."""
+    s = ds[so + DS_S + j] + v
+    s2 = ds[so + DS_S2 + j] + v * v
+    if k >= w:
+        old = ds[so + slot + j]
+        s -= old
+        s2 -= old * old
+    ds[so + slot + j] = v
+    if k % RESUM == RESUM - 1:  # re-sum to bound accumulated round-off
+        s = 0.0
+        s2 = 0.0
+        for i in range(max(0, k - w + 1), k + 1):
+            x = ds[so + DS_RING + N_SIGNALS * ring_index(i, w) + j]
+            s += x
+            s2 += x * x
+    ds[so + DS_S + j] = s
+    ds[so + DS_S2 + j] = s2
+    return s, s2
+
+
+@kernel(inline="always")
+def _pick(j: int, x0: float, x1: float, x2: float, x3: float, x4: float, x5: float, x6: float) -> float:
+    """The j-th of seven values."""
+    v = x0
+    if j == 1:
+        v = x1
+    elif j == 2:
+        v = x2
+    elif j == 3:
+        v = x3
+    elif j == 4:
+        v = x4
+    elif j == 5:
+        v = x5
+    elif j == 6:
+        v = x6
+    return v
+
+
+@kernel(inline="always")
 def detect_step(
+    token: NDArray[np.float64],
     dp: NDArray[np.float64],
     po: int,
     ds: NDArray[np.float64],
@@ -247,80 +300,38 @@ def detect_step(
 
     Paper Alg. 1 lines 3-8 (windowed std below the threshold, per axis), plus the window means of
     the bias-corrected gyro and of |f| - g (``"std+mean"``), or one of Skog's statistics
-    (``DP_MODE``: module docstring). The signals are centred on the static period's mean so the
-    running sums stay small.
+    (``DP_MODE``: module docstring, :func:`_energy_rule`). The signals are centred on the static
+    period's mean so the running sums stay small. ``token``: a zero-size array whose ndim - 1 has
+    the bit :data:`S_ENERGY` when Skog's rule is to be compiled in (:func:`detector_token`; in the
+    navigation kernels the method token): without it the kernel has Alg. 1's rule only, as fast
+    as before the statistics were added.
     """
     # (parameters read into locals unconditionally: see imunav.pipeline._sample)
+    energy = ((token.ndim - 1) & S_ENERGY) != 0  # a constant once compiled
     w = int(dp[po + DP_W])
-    mode = int(dp[po + DP_MODE])
-    std_mean = mode == MODE_STD_MEAN
-    energy = mode >= MODE_SHOE
+    code = dp[po + DP_MODE]
+    std_mean = code > 0.0  # (without S_ENERGY the code is 0, std, or 1, std+mean)
     th_norm = dp[po + DP_THNORM]
     th_m0 = dp[po + DP_THMEAN]
     th_m1 = dp[po + DP_THMEAN + 1]
     th_m2 = dp[po + DP_THMEAN + 2]
-    th0, th1, th2 = dp[po + DP_TH], dp[po + DP_TH + 1], dp[po + DP_TH + 2]
-    th3, th4, th5 = dp[po + DP_TH + 3], dp[po + DP_TH + 4], dp[po + DP_TH + 5]
-    a0, a1, a2 = dp[po + DP_AMEAN], dp[po + DP_AMEAN + 1], dp[po + DP_AMEAN + 2]
-    grav = dp[po + DP_GRAV]
     k = int(ds[so + DS_K])
     ds[so + DS_K] = k + 1
     slot = DS_RING + N_SIGNALS * ring_index(k, w)
     x0 = g0 - dp[po + DP_MU0]
     x1 = g1 - dp[po + DP_MU0 + 1]
     x2 = g2 - dp[po + DP_MU0 + 2]
-    x3 = f0 - a0
-    x4 = f1 - a1
-    x5 = f2 - a2
-    x6 = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2) - grav
+    x3 = f0 - dp[po + DP_AMEAN]
+    x4 = f1 - dp[po + DP_AMEAN + 1]
+    x5 = f2 - dp[po + DP_AMEAN + 2]
+    x6 = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2) - dp[po + DP_GRAV]
     cnt = float(min(k + 1, w))
+    if energy:
+        return _energy_rule(dp, po, ds, so, slot, k, w, cnt, int(code), x0, x1, x2, x3, x4, x5, x6)
     still = True
-    e_rate = 0.0  # sum_i mean(w_i^2) / th_gi^2
-    e_force = 0.0  # sum_i var(f_i) / th_fi^2
-    e_mag = 0.0  # mean((|f| - g)^2) / th_norm^2
-    m3 = m4 = m5 = 0.0  # window mean of the centred specific force
     for j in range(N_SIGNALS):
-        v = x0
-        th = th0
-        if j == 1:
-            v, th = x1, th1
-        elif j == 2:
-            v, th = x2, th2
-        elif j == 3:
-            v, th = x3, th3
-        elif j == 4:
-            v, th = x4, th4
-        elif j == 5:
-            v, th = x5, th5
-        elif j == 6:
-            v, th = x6, th_norm
-        s = ds[so + DS_S + j] + v
-        s2 = ds[so + DS_S2 + j] + v * v
-        if k >= w:
-            old = ds[so + slot + j]
-            s -= old
-            s2 -= old * old
-        ds[so + slot + j] = v
-        if k % RESUM == RESUM - 1:  # re-sum to bound accumulated round-off
-            s = 0.0
-            s2 = 0.0
-            for i in range(max(0, k - w + 1), k + 1):
-                x = ds[so + DS_RING + N_SIGNALS * ring_index(i, w) + j]
-                s += x
-                s2 += x * x
-        ds[so + DS_S + j] = s
-        ds[so + DS_S2 + j] = s2
-        if energy:  # Skog's statistics: every window sum is needed
-            mu = fdiv(s, cnt)
-            var = max(fdiv(s2, cnt) - mu * mu, 0.0)
-            if j < 3:
-                e_rate += fdiv(var + mu * mu, th * th)
-            elif j < 6:
-                e_force += fdiv(var, th * th)
-                m3, m4, m5 = (mu, m4, m5) if j == 3 else ((m3, mu, m5) if j == 4 else (m3, m4, mu))
-            else:
-                e_mag = fdiv(var + mu * mu, th * th)
-        elif still:
+        s, s2 = _push(ds, so, slot, k, w, j, _pick(j, x0, x1, x2, x3, x4, x5, x6))
+        if still:
             mu = fdiv(s, cnt)
             if j < 6:
                 still = _below(dp, po, j, max(fdiv(s2, cnt) - mu * mu, 0.0))
@@ -329,40 +340,70 @@ def detect_step(
                     still = abs(mu) < th_mean
             elif std_mean:
                 still = abs(mu) < th_norm
-    if mode == MODE_SHOE:
-        b0, b1, b2 = a0 + m3, a1 + m4, a2 + m5
-        gap = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2) - grav  # |mean f| - g
-        th_f2 = (th3 * th3 + th4 * th4 + th5 * th5) / 3.0
-        still = e_rate + e_force + fdiv(gap * gap, th_f2) < 6.0
-    elif mode == MODE_ARED:
-        still = e_rate < 3.0
-    elif energy:  # "mag"
-        still = e_mag < 1.0
     return still
 
 
 @kernel(inline="always")
-def onset_step(run: float, in_static: bool, raw: bool, min_len: float) -> tuple[float, bool]:
-    """Causal onset rule: (samples at rest in a row, at rest) after one sample.
-
-    A sample is at rest when the last ``min_len`` samples all were (static-period samples count,
-    and are at rest themselves).
-    """
-    run = run + 1.0 if (in_static or raw) else 0.0
-    return run, in_static or (raw and run >= min_len)
+def _energy_rule(
+    dp: NDArray[np.float64],
+    po: int,
+    ds: NDArray[np.float64],
+    so: int,
+    slot: int,
+    k: int,
+    w: int,
+    cnt: float,
+    mode: int,
+    x0: float,
+    x1: float,
+    x2: float,
+    x3: float,
+    x4: float,
+    x5: float,
+    x6: float,
+) -> bool:
+    """Skog et al.'s SHOE, ARED or MAG statistic of the window after the sample's signals ``x``
+    (``mode``: the index in :data:`DETECTORS`; std and std+mean run Alg. 1's rule here too)."""
+    e_rate = 0.0  # sum_i mean(w_i^2) / th_gi^2
+    e_force = 0.0  # sum_i var(f_i) / th_fi^2
+    e_mag = 0.0  # mean((|f| - g)^2) / th_norm^2
+    th_f2 = 0.0  # sum_i th_fi^2
+    b0, b1, b2 = dp[po + DP_AMEAN], dp[po + DP_AMEAN + 1], dp[po + DP_AMEAN + 2]  # -> mean f
+    for j in range(N_SIGNALS):
+        s, s2 = _push(ds, so, slot, k, w, j, _pick(j, x0, x1, x2, x3, x4, x5, x6))
+        mu = fdiv(s, cnt)
+        var = max(fdiv(s2, cnt) - mu * mu, 0.0)
+        th = dp[po + DP_THNORM] if j == 6 else dp[po + DP_TH + j]
+        if j < 3:
+            e_rate += fdiv(var + mu * mu, th * th)
+        elif j < 6:
+            e_force += fdiv(var, th * th)
+            th_f2 += th * th
+            b0, b1, b2 = (b0 + mu, b1, b2) if j == 3 else ((b0, b1 + mu, b2) if j == 4 else (b0, b1, b2 + mu))
+        else:
+            e_mag = fdiv(var + mu * mu, th * th)
+    if mode == MODE_SHOE:
+        gap = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2) - dp[po + DP_GRAV]  # |mean f| - g
+        return e_rate + e_force + fdiv(gap * gap, th_f2 / 3.0) < 6.0
+    if mode == MODE_ARED:
+        return e_rate < 3.0
+    return e_mag < 1.0  # "mag"
 
 
 @kernel
 def detect_kernel(
+    token: NDArray[np.float64],
     gyro_b: NDArray[np.float64],
     accel_b: NDArray[np.float64],
     dp: NDArray[np.float64],
     ds: NDArray[np.float64],
     raw_out: NDArray[np.bool_],
 ) -> None:
-    """The trailing-window mask of a whole log (``detect_step`` per sample)."""
+    """The trailing-window mask of a whole log (``detect_step`` per sample; ``token``:
+    :func:`detector_token`)."""
     for k in range(gyro_b.shape[0]):
         raw_out[k] = detect_step(
+            token,
             dp,
             0,
             ds,
@@ -374,57 +415,6 @@ def detect_kernel(
             accel_b[k, 1],
             accel_b[k, 2],
         )
-
-
-@kernel
-def centre_mask_kernel(
-    raw: NDArray[np.bool_], w: int, min_len: int, cal_hi: int, out: NDArray[np.bool_]
-) -> None:
-    """Offline mask from the trailing one: moved back by w // 2, short runs removed, [0, cal_hi) at rest.
-
-    The first short windows take the first full window's value; the end repeats the last value;
-    at-rest runs shorter than ``min_len`` samples become motion.
-    """
-    n = raw.shape[0]
-    shift = w // 2
-    first = raw[w - 1] if n >= w else False
-    for k in range(n):
-        j = min(k + shift, n - 1)
-        out[k] = first if j < w - 1 else raw[j]
-    k = 0
-    while k < n:
-        if out[k]:
-            a = k
-            while k < n and out[k]:
-                k += 1
-            if k - a < min_len:
-                out[a:k] = False
-        else:
-            k += 1
-    out[: min(cal_hi, n)] = True
-
-
-@kernel
-def onset_chunk_kernel(
-    raw: NDArray[np.bool_],
-    min_len: int,
-    k0: int,
-    cal_hi: int,
-    run_state: NDArray[np.float64],
-    out: NDArray[np.bool_],
-) -> None:
-    """Causal mask of a chunk whose first sample has global index ``k0`` (:func:`onset_step` per
-    sample; the run length is carried in ``run_state[0]``, so chunks give the whole log's mask)."""
-    run = run_state[0]
-    for k in range(raw.shape[0]):
-        run, out[k] = onset_step(run, k0 + k < cal_hi, raw[k], float(min_len))
-    run_state[0] = run
-
-
-@kernel
-def onset_mask_kernel(raw: NDArray[np.bool_], min_len: int, cal_hi: int, out: NDArray[np.bool_]) -> None:
-    """Causal mask of a whole log from the trailing one."""
-    onset_chunk_kernel(raw, min_len, 0, cal_hi, np.zeros(1), out)
 
 
 def min_run_samples(t_s: FloatArray, settings: StationarySettings) -> int:
@@ -463,6 +453,7 @@ def detect_stationary(
     n = t_s.size
     raw = np.empty(n, dtype=np.bool_)
     detect_kernel(
+        detector_token(settings),
         np.ascontiguousarray(gyro_b_radps),
         np.ascontiguousarray(accel_b_mps2),
         detector_params(calib, settings, w),

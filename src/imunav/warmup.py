@@ -27,6 +27,7 @@ def warm_up() -> float:
     from imunav.readers import read
     from imunav.settings import NavSettings
     from imunav.sim import simulate
+    from imunav.stationary import StationarySettings
     from imunav.streaming import Navigator
     from imunav.writers import write_euroc_imu, write_ros2_bag
     from imunav.zvc import ZvcSettings
@@ -46,6 +47,11 @@ def warm_up() -> float:
     literal = replace(NavSettings(), zvc=ZvcSettings(mode="literal"))
     navigate(log, "kf-zvc", literal, intermediates=True)
     navigate(log, "kf-zvc", literal, causal=True, intermediates=True)
+    _say("the Skog rest detectors (--detector shoe/ared/mag) for kf-zvc and eskf")
+    skog = NavSettings(stationary=StationarySettings(detector="shoe"))
+    for name in ("kf-zvc", "eskf"):
+        navigate(log, name, skog)
+        navigate(log, name, skog, causal=True)
     _say("the streaming navigator")
     for name in ("kf-zvc", "eskf"):
         nav = Navigator(name)

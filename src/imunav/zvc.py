@@ -11,7 +11,12 @@ zero velocity and a held position/attitude there, and the output velocity is exa
 Detrending (offline only): at the end of every moving segment that is followed by a stationary
 one the velocity must be zero, so the residual is removed as a linear drift over the segment
 and position is re-integrated (:func:`detrend_kernel`); the gyro bias follows a linear trend
-between the stationary periods where it was measured (:mod:`imunav.bias`).
+between the stationary periods where it was measured (:mod:`imunav.bias`). Beyond the paper, a
+segment longer than ``max_detrend_s`` keeps the filtered (forward) velocity: a linear ramp is the
+error of a constant accelerometer bias, but over a long segment the tilt error's g b_g t^2 / 2
+dominates (past 2 b_a / (g b_g) ~ 7 s for the MEMS residuals of
+:class:`~imunav.validity.ValiditySettings`), and one wrong rest call at the end of a long flight
+would move the whole flight. :func:`detrend` says how many segments were and were not detrended.
 
 The literal Alg. 2 is a scalar numba step over three channels (:func:`alg2_step`, its moving
 mean on a ring buffer), called by the pipeline on the body rates and on the world acceleration;
@@ -20,6 +25,7 @@ the velocity dead band and the position that follows are :func:`deadband_step`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -27,7 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from imunav._numba import fdiv, kernel, ring_index
-from imunav._types import FloatArray
+from imunav._types import BoolArray, FloatArray
 from imunav.errors import SettingsError
 
 
@@ -48,6 +54,11 @@ class ZvcSettings:
         Dead band on velocity in literal mode.
     detrend : bool
         Offline linear detrending of velocity per moving segment, and the gyro bias trend.
+    max_detrend_s : float
+        Longest moving segment that is detrended, s (longer ones keep the filtered velocity;
+        ``math.inf``: every segment, as the paper). 20 s: three times the ~7 s past which the
+        quadratic tilt term outgrows the linear one, and longer than any move between a
+        quadrotor's or a walker's rests.
     min_period_s : float
         Shortest stationary period that anchors the gyro bias trend or a pose.
     pose_accel_bias : bool
@@ -60,6 +71,7 @@ class ZvcSettings:
     threshold_factor: float = 3.0
     velocity_threshold_mps: float = 0.01
     detrend: bool = True
+    max_detrend_s: float = 20.0
     min_period_s: float = 0.5
     pose_accel_bias: bool = True
 
@@ -68,6 +80,8 @@ class ZvcSettings:
             raise SettingsError(f"ZVC mode must be 'zupt' or 'literal', got {self.mode!r}")
         if not self.window_s > 0:
             raise SettingsError(f"window_s must be > 0, got {self.window_s}")
+        if not self.max_detrend_s > 0:  # (inf allowed: the paper's unbounded detrending)
+            raise SettingsError(f"max_detrend_s must be > 0 (s), got {self.max_detrend_s}")
 
 
 # ---- Alg. 2 as printed: parameters, state, step ------------------------------------------------
@@ -156,15 +170,21 @@ def detrend_kernel(
     still: NDArray[np.bool_],
     vel_w: NDArray[np.float64],
     pos_w: NDArray[np.float64],
-) -> None:
+    max_s: float,
+) -> tuple[int, int, float]:
     """In place: linear detrending of velocity per moving segment, then position (paper §2.3).
 
-    Per moving segment [a, b) that ends at rest, the residual velocity at b - 1 is removed as a
-    ramp that is zero at the last stationary sample before the segment; a segment still moving
-    at the end of the log is left as it is (nothing tells its drift). Velocity is zero at rest;
-    position follows by the trapezoid rule from the origin (the accelerometer filter's D matrix).
+    Per moving segment [a, b) that ends at rest and lasts at most ``max_s`` seconds, the residual
+    velocity at b - 1 is removed as a ramp that is zero at the last stationary sample before the
+    segment; a longer one, and one still moving at the end of the log, is left as it is (nothing
+    tells its drift). Velocity is zero at rest; position follows by the trapezoid rule from the
+    origin (the accelerometer filter's D matrix). Returns (segments detrended, segments longer
+    than ``max_s`` left as they were, the longest of those, s).
     """
     n = t_s.shape[0]
+    done = 0
+    kept = 0
+    longest = 0.0
     k = 0
     while k < n:
         if still[k]:
@@ -180,7 +200,11 @@ def detrend_kernel(
         if b < n:
             t0 = t_s[a - 1] if a > 0 else t_s[0]
             t1 = t_s[b - 1]
-            if t1 > t0:
+            if t1 - t0 > max_s:
+                kept += 1
+                longest = max(longest, t1 - t0)
+            elif t1 > t0:
+                done += 1
                 r0 = vel_w[b - 1, 0]
                 r1 = vel_w[b - 1, 1]
                 r2 = vel_w[b - 1, 2]
@@ -198,3 +222,13 @@ def detrend_kernel(
         pos_w[i, 0] = pos_w[i - 1, 0] + h * (vel_w[i, 0] + vel_w[i - 1, 0])
         pos_w[i, 1] = pos_w[i - 1, 1] + h * (vel_w[i, 1] + vel_w[i - 1, 1])
         pos_w[i, 2] = pos_w[i - 1, 2] + h * (vel_w[i, 2] + vel_w[i - 1, 2])
+    return done, kept, longest
+
+
+def detrend(
+    t_s: FloatArray, still: BoolArray, vel_w: FloatArray, pos_w: FloatArray, settings: ZvcSettings
+) -> dict[str, float | None]:
+    """:func:`detrend_kernel` (in place) and what it did, for the trajectory's meta."""
+    done, kept, longest = detrend_kernel(t_s, still, vel_w, pos_w, float(settings.max_detrend_s))
+    bound = settings.max_detrend_s if math.isfinite(settings.max_detrend_s) else None  # (JSON has no inf)
+    return {"segments": done, "kept_filtered": kept, "longest_kept_s": longest, "max_s": bound}

@@ -187,8 +187,9 @@ def integrate_acceleration(t_s: FloatArray, acc_w: FloatArray) -> tuple[FloatArr
     return vel, integrate_velocity(t_s, vel)
 
 
-def detrend_velocity(t_s: FloatArray, vel: FloatArray, still: BoolArray) -> FloatArray:
-    """Per moving segment ending at rest: remove its end velocity as a ramp from the last rest sample."""
+def detrend_velocity(t_s: FloatArray, vel: FloatArray, still: BoolArray, max_s: float) -> FloatArray:
+    """Per moving segment ending at rest and at most ``max_s`` long: remove its end velocity as a
+    ramp from the last rest sample."""
     out = vel.copy()
     n = t_s.size
     for a, b in runs_of(~still):
@@ -196,7 +197,7 @@ def detrend_velocity(t_s: FloatArray, vel: FloatArray, still: BoolArray) -> Floa
             continue
         t0 = t_s[a - 1] if a > 0 else t_s[0]
         t1 = t_s[b - 1]
-        if t1 > t0:
+        if 0 < t1 - t0 <= max_s:
             out[a:b] -= ((t_s[a:b] - t0) / (t1 - t0))[:, None] * out[b - 1]
     out[still] = 0.0
     return out
@@ -296,7 +297,7 @@ def navigate_oracle(
         vel = np.where(np.abs(vel) < s.zvc.velocity_threshold_mps, 0.0, vel)
         pos = integrate_velocity(t, vel)
     elif m.zvc and offline_zvc:
-        vel = detrend_velocity(t, vel, still)
+        vel = detrend_velocity(t, vel, still, s.zvc.max_detrend_s)
         pos = integrate_velocity(t, vel)
     elif m.zvc:
         vel = vel.copy()

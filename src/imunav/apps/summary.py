@@ -32,6 +32,8 @@ def run_summary(log: ImuLog, traj: Trajectory) -> dict[str, Any]:
     }
     if traj.meta.get("aiding"):
         out["aiding"] = traj.meta["aiding"]
+    if traj.meta.get("detrending"):
+        out["detrending"] = dict(traj.meta["detrending"])
     updates = traj.meta.get("eskf_updates")
     aided = ("drag_accepted", "drag_rejected", "vertical_prior_updates")
     if updates and any(updates.get(k) for k in aided):  # only when flight aiding was asked for
@@ -87,6 +89,18 @@ def format_summary(summary: dict[str, Any]) -> str:
     ]
     if "aiding" in summary:
         lines.append(f"aiding     {summary['aiding']}")
+    if "detrending" in summary:
+        d = summary["detrending"]
+        kept = d["kept_filtered"]
+        lines.append(
+            f"detrending {d['segments']} moving segment(s) detrended offline"
+            + (
+                f"; {kept} longer than {d['max_s']:g} s (up to {d['longest_kept_s']:.1f} s) keep "
+                "the filtered velocity (ZvcSettings.max_detrend_s)"
+                if kept
+                else ""
+            )
+        )
     if "flight" in summary:
         f = summary["flight"]
         lines.append(
