@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
 from fastlogs import rest_motion_log  # noqa: E402
-from imunav import bias, navbuffer, navloop, pipeline, stationary, zvc  # noqa: E402
+from imunav import bias, navbuffer, navloop, pipeline, runs, stationary, zvc  # noqa: E402
 from imunav.calibrate import calibrate  # noqa: E402
 from imunav.kalman import AccelKfSettings, GyroKfSettings, accel_noise, gyro_noise  # noqa: E402
 from imunav.methods import get_method  # noqa: E402
@@ -85,19 +85,19 @@ def stages(log: ImuLog, repeat: int) -> dict[str, float]:
         )
 
     def mask() -> None:
-        stationary.centre_mask_kernel(raw, w, 200, cal_hi, still)
+        runs.centre_mask_kernel(raw, w, 200, cal_hi, still)
 
     def knots_() -> None:
         knots[:] = bias.bias_knots(t, g, still, 500, w // 2)
 
     def filters() -> None:
-        runs = stationary.run_bounds(still)
-        tilts = stationary.run_tilts(a, runs)
+        bounds = runs.run_bounds(still)
+        tilts = runs.run_tilts(a, bounds)
         buf = pipeline._buffer(
             calib, m, s, window=w, min_len=200, cal_hi=cal_hi, rate_hz=1000.0, zvc_window=300
         )
         navloop.offline_kernel(
-            navbuffer.method_token(m, s),
+            navbuffer.method_token(m, s, detector=False),
             buf,
             t,
             g,
@@ -105,13 +105,13 @@ def stages(log: ImuLog, repeat: int) -> dict[str, float]:
             still,
             knots[0],
             knots[1],
-            np.ascontiguousarray(runs[:, 1]),
+            np.ascontiguousarray(bounds[:, 1]),
             tilts,
             *outs.per_sample(),
         )
 
     def detrend() -> None:
-        zvc.detrend_kernel(t, still, outs.vel_w.copy(), outs.pos_w, 20.0)
+        zvc.detrend_kernel(t, still, outs.vel_w.copy(), outs.pos_w, s.zvc.max_detrend_s)
 
     def record() -> None:
         Trajectory(

@@ -97,3 +97,61 @@ def test_a_chosen_detector_drives_the_rest_updates() -> None:
         gated.meta["eskf_updates"]["still_rejected"]
         > navigate(log, "eskf", shoe).meta["eskf_updates"]["still_rejected"]
     )
+
+
+def _offset_log(axis: int, offset: float, *, force: bool) -> ImuLog:
+    """3 s of near-noiseless rest, then a constant offset on one gyro axis or on the z specific force."""
+    log = static_log(
+        8.0, seed=1, gyro_noise=1e-5, accel_noise=1e-4, gyro_bias=(0, 0, 0), accel_bias=(0, 0, 0)
+    )
+    gyro, accel = np.array(log.gyro_b_radps), np.array(log.accel_b_mps2)
+    after = log.t_s >= 4.0
+    (accel if force else gyro)[after, axis] += offset
+    return ImuLog(log.t_s, gyro, accel)
+
+
+#: (detector, gyro offset or |f| offset, the offset at which the statistic reaches its threshold):
+#: with noise 1e-5 rad/s and 1e-4 m/s^2 the thresholds are the floors (gyro 0.005 rad/s, accel
+#: 0.03 m/s^2, |f| - g 0.03 m/s^2), so ARED = r^2/th_g^2 < 3, SHOE = r^2/th_g^2 < 6 (a rate) or
+#: d^2/th_f^2 < 6 (|f| - g = d along gravity), MAG = d^2/th_norm^2 < 1: the constants /3, /6, /1.
+CLOSED_FORM = [
+    ("ared", False, np.sqrt(3) * 0.005),
+    ("shoe", False, np.sqrt(6) * 0.005),
+    ("shoe", True, np.sqrt(6) * 0.03),
+    ("mag", True, 0.03),
+]
+
+
+@pytest.mark.parametrize(("detector", "force", "edge"), CLOSED_FORM)
+def test_statistics_cross_their_threshold_where_the_formula_says(
+    detector: str, force: bool, edge: float
+) -> None:
+    axis = 2 if force else 0
+    for factor, rest in ((0.97, True), (1.03, False)):
+        log = _offset_log(axis, factor * edge, force=force)
+        cal = calibrate(log, (0.0, 3.0))
+        still = detect_stationary(
+            log.t_s, log.gyro_b_radps, log.accel_b_mps2, cal, StationarySettings(detector=detector)
+        )
+        inner = still[(log.t_s > 4.5) & (log.t_s < 7.5)]
+        assert inner.all() if rest else not inner.any(), (detector, factor)
+
+
+@pytest.mark.filterwarnings("ignore:.*taken as at rest, yet the log moves")  # mag calls the turn rest
+@pytest.mark.parametrize("detector", ["shoe", "mag"])
+@pytest.mark.parametrize("method", ["kf-zvc", "eskf"])
+def test_navigator_with_a_skog_detector_equals_batch_causal(detector: str, method: str) -> None:
+    from helpers import feed_in_chunks
+    from imunav.streaming import Navigator
+
+    log = _with_motion("turn")
+    s = NavSettings(stationary=StationarySettings(detector=detector))
+    ref = navigate(log, method, s, causal=True)
+    parts = feed_in_chunks(Navigator(method, s), log, 2, 300)
+    done = np.concatenate([p.calibrated for p in parts])
+    still = np.concatenate([p.stationary for p in parts])
+    pos = np.concatenate([p.pos_w_m for p in parts])
+    assert done.sum() > 500
+    # the same kernels on the same samples: bit for bit
+    np.testing.assert_array_equal(still[done], ref.stationary[done])
+    np.testing.assert_array_equal(pos[done], ref.pos_w_m[done])

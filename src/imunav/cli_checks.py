@@ -265,8 +265,9 @@ def add_preset_option(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--detector",
         choices=DETECTORS,
-        help="rest detector (default: the preset's, std+mean): std (the paper's Alg. 1), std+mean, "
-        "or Skog et al.'s shoe (GLRT), ared (gyro energy), mag (|f| - g); all on the static noise",
+        help="rest detector for an IMU log (default: the preset's, std+mean): std (the paper's "
+        "Alg. 1), std+mean, or Skog et al.'s shoe (GLRT), ared (gyro energy), mag (|f| - g); all "
+        "on the static noise (the suite runs its own settings)",
     )
 
 

@@ -3,7 +3,7 @@
 Every piece carries its state between chunks, so any split of a log gives the numbers of
 ``navigate(log, "eskf", causal=True)``: the causal rest detector (Alg. 1's trailing window,
 :func:`imunav.stationary.detect_kernel`, then the onset rule,
-:func:`imunav.stationary.onset_chunk_kernel`), the filter (:func:`imunav.kalman.eskf.eskf_filter`,
+:func:`imunav.runs.onset_chunk_kernel`), the filter (:func:`imunav.kalman.eskf.eskf_filter`,
 state in, state out; no smoother: that needs the future) and the validity clock on its accepted
 rest updates and drag-aided flight (:func:`imunav.validity.validity_kernel`).
 """

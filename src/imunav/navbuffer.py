@@ -39,12 +39,18 @@ NAV_SIZE = 40
 S_KALMAN, S_LOWPASS, S_LITERAL, S_ZVC = 1, 2, 4, 8
 
 
-def method_token(method: Method, settings: NavSettings) -> NDArray[np.float64]:
-    """The zero-size array whose number of dimensions tells the kernels which stages run."""
+def method_token(method: Method, settings: NavSettings, *, detector: bool = True) -> NDArray[np.float64]:
+    """The zero-size array whose number of dimensions tells the kernels which stages run.
+
+    ``detector``: the kernel runs the rest detector's step (the causal ones; the offline pass B
+    gets the mask made before), so Skog's statistics are compiled in when the settings ask.
+    """
     code = S_KALMAN * method.kalman + S_LOWPASS * method.lowpass + S_ZVC * method.zvc
     if method.zvc and settings.zvc.mode == "literal":
         code += S_LITERAL
-    code += (detector_token(settings.stationary).ndim - 1) & S_ENERGY  # Skog's rest statistics
+    if detector:
+        code += (detector_token(settings.stationary).ndim - 1) & S_ENERGY  # Skog's rest statistics
+    assert code < 31, "a token has at most 31 dimensions (NumPy 1.x allows 32)"
     return np.empty((0,) * (1 + code))
 
 

@@ -181,7 +181,7 @@ def _offline(
     literal = m.zvc and s.zvc.mode == "literal"
     zvc_window = window_samples(t, s.zvc.window_s) if literal else 2  # (a full median costs ~20 ns/sample)
     rate_hz = _rate(t) if m.lowpass else 0.0
-    token = method_token(m, s)
+    token = method_token(m, s, detector=False)  # (pass B gets the mask)
 
     def run(stop: int, mu0_w: FloatArray | None = None, keep: bool = intermediates) -> _Outputs:
         buf = _buffer(

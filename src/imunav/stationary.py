@@ -11,22 +11,23 @@ constant-rate rotation or a constant-acceleration segment, so the window mean of
 bias-corrected gyro and the window mean of |specific force| - g are tested too. ``"std"`` keeps
 the paper's test alone. The zero-velocity detectors of the foot-mounted literature (Skog, Händel,
 Nilsson, Rantakokko, "Zero-velocity detection - an algorithm evaluation", IEEE TBME 57(11),
-2010) are selectable too, each a statistic of the same window, normalised by the same per-axis
-thresholds ``th`` (``std_factor`` x the static noise std, with the floors), so that "below 1"
-reads as "below the thresholds on average":
+2010) are selectable too, each a statistic of the same window, normalised by the thresholds
+of Alg. 1 (:func:`thresholds`: per axis ``th_i`` = ``std_factor`` x the static noise std, and
+``th_norm`` = ``mean_factor`` x the largest accel noise std, each with its floor), so that
+"below 1" reads as "below the thresholds on average":
 
 ``"shoe"`` (SHOE / GLRT, Skog eq. 14)
-    ``(1/6) [sum_i mean(w_i^2) / th_gi^2 + (sum_i var(f_i) + (|mean f| - g)^2) / th_f^2] < 1``
-    with ``w`` the bias-corrected rate and ``th_f^2`` the mean of the accel thresholds squared:
-    the window's distance from "gravity along the mean specific force, no rotation".
+    ``(1/6) [sum_i mean(w_i^2) / th_gi^2 + sum_i var(f_i) / th_fi^2 + (|mean f| - g)^2 / th_f^2]
+    < 1`` with ``w`` the bias-corrected rate and ``th_f^2`` the mean of the accel thresholds
+    squared: the window's distance from "gravity along the mean specific force, no rotation".
 ``"ared"`` (angular rate energy, Skog eq. 12)
     ``(1/3) sum_i mean(w_i^2) / th_gi^2 < 1``: the gyro alone (blind to a steady translation).
 ``"mag"`` (acceleration magnitude, Skog eq. 10)
     ``mean((|f| - g)^2) / th_norm^2 < 1``: the accelerometer's magnitude alone (blind to a turn
     in place and to a tilted steady acceleration, whose |f| is g to first order).
 
-At rest each statistic has an expected value of about (static std / th)^2 = 1/9 at the default
-``std_factor`` 3, so white noise alone almost never crosses 1.
+At rest each statistic has an expected value of at most about (static std / th)^2 = 1/9 at the
+default factors 3 (less where a floor applies), so white noise alone almost never crosses 1.
 
 Windows are in seconds (converted with the median sample step) so detection works at any rate.
 
@@ -46,7 +47,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
 from numpy.typing import NDArray
@@ -58,8 +59,9 @@ from imunav.records import Calibration
 from imunav.runs import centre_mask_kernel, onset_mask_kernel
 
 #: The detectors, in the order of their code in the parameter array (``DP_MODE``).
-DETECTORS = ("std", "std+mean", "shoe", "ared", "mag")
-MODE_SHOE, MODE_ARED = 2, 3
+Detector = Literal["std", "std+mean", "shoe", "ared", "mag"]
+DETECTORS: tuple[str, ...] = get_args(Detector)
+MODE_SHOE, MODE_ARED, MODE_MAG = DETECTORS.index("shoe"), DETECTORS.index("ared"), DETECTORS.index("mag")
 #: A bit of the kernels' token (``ndim - 1`` of a zero-size array, as
 #: :func:`imunav.navbuffer.method_token`): Skog's statistics compiled in (shoe, ared, mag).
 S_ENERGY = 16
@@ -92,7 +94,7 @@ class StationarySettings:
     """
 
     window_s: float = 0.3
-    detector: Literal["std+mean", "std", "shoe", "ared", "mag"] = "std+mean"
+    detector: Detector = "std+mean"
     std_factor: float = 3.0
     mean_factor: float = 3.0
     gyro_floor_radps: float = 0.005
@@ -326,7 +328,7 @@ def detect_step(
     x5 = f2 - dp[po + DP_AMEAN + 2]
     x6 = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2) - dp[po + DP_GRAV]
     cnt = float(min(k + 1, w))
-    if energy:
+    if energy and code >= MODE_SHOE:
         return _energy_rule(dp, po, ds, so, slot, k, w, cnt, int(code), x0, x1, x2, x3, x4, x5, x6)
     still = True
     for j in range(N_SIGNALS):
@@ -363,7 +365,7 @@ def _energy_rule(
     x6: float,
 ) -> bool:
     """Skog et al.'s SHOE, ARED or MAG statistic of the window after the sample's signals ``x``
-    (``mode``: the index in :data:`DETECTORS`; std and std+mean run Alg. 1's rule here too)."""
+    (``mode``: MODE_SHOE, MODE_ARED or MODE_MAG; :func:`detect_step` calls it for those only)."""
     e_rate = 0.0  # sum_i mean(w_i^2) / th_gi^2
     e_force = 0.0  # sum_i var(f_i) / th_fi^2
     e_mag = 0.0  # mean((|f| - g)^2) / th_norm^2
@@ -387,7 +389,7 @@ def _energy_rule(
         return e_rate + e_force + fdiv(gap * gap, th_f2 / 3.0) < 6.0
     if mode == MODE_ARED:
         return e_rate < 3.0
-    return e_mag < 1.0  # "mag"
+    return mode == MODE_MAG and e_mag < 1.0
 
 
 @kernel
