@@ -20,7 +20,7 @@ from imunav._types import FloatArray
 from imunav.kalman.kernels import ACCEL_PARAMS_SIZE, ACCEL_STATE_SIZE, GYRO_PARAMS_SIZE, GYRO_STATE_SIZE
 from imunav.methods import Method
 from imunav.settings import NavSettings
-from imunav.stationary import DETECTOR_PARAMS_SIZE, S_ENERGY, detector_token
+from imunav.stationary import DETECTOR_PARAMS_SIZE, detector_code
 from imunav.strapdown import STRAPDOWN_STATE_SIZE
 
 # ---- the composer's own block: switches, constants, per-run state -------------------------------
@@ -49,7 +49,7 @@ def method_token(method: Method, settings: NavSettings, *, detector: bool = True
     if method.zvc and settings.zvc.mode == "literal":
         code += S_LITERAL
     if detector:
-        code += (detector_token(settings.stationary).ndim - 1) & S_ENERGY  # Skog's rest statistics
+        code += detector_code(settings.stationary)  # Skog's rest statistics
     assert code < 31, "a token has at most 31 dimensions (NumPy 1.x allows 32)"
     return np.empty((0,) * (1 + code))
 

@@ -113,9 +113,14 @@ class StationarySettings:
                 raise SettingsError(f"{name} must be > 0, got {getattr(self, name)}")
 
 
+def detector_code(settings: StationarySettings) -> int:
+    """The token bits the detector needs: :data:`S_ENERGY` for Skog's detectors, else 0."""
+    return S_ENERGY if DETECTORS.index(settings.detector) >= MODE_SHOE else 0
+
+
 def detector_token(settings: StationarySettings) -> NDArray[np.float64]:
-    """The token of :func:`detect_kernel` for ``settings.detector`` (:data:`S_ENERGY` for Skog's)."""
-    return np.empty((0,) * (1 + (S_ENERGY if DETECTORS.index(settings.detector) >= MODE_SHOE else 0)))
+    """The token of :func:`detect_kernel` for ``settings.detector`` (:func:`detector_code`)."""
+    return np.empty((0,) * (1 + detector_code(settings)))
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,6 @@ the velocity dead band and the position that follows are :func:`deadband_step`.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -227,8 +226,9 @@ def detrend_kernel(
 
 def detrend(
     t_s: FloatArray, still: BoolArray, vel_w: FloatArray, pos_w: FloatArray, settings: ZvcSettings
-) -> dict[str, float | None]:
-    """:func:`detrend_kernel` (in place) and what it did, for the trajectory's meta."""
-    done, kept, longest = detrend_kernel(t_s, still, vel_w, pos_w, float(settings.max_detrend_s))
-    bound = settings.max_detrend_s if math.isfinite(settings.max_detrend_s) else None  # (JSON has no inf)
+) -> dict[str, float]:
+    """:func:`detrend_kernel` (in place) and what it did, for the trajectory's meta (an unbounded
+    ``max_s`` is inf there; the JSON writers make it null)."""
+    bound = float(settings.max_detrend_s)
+    done, kept, longest = detrend_kernel(t_s, still, vel_w, pos_w, bound)
     return {"segments": done, "kept_filtered": kept, "longest_kept_s": longest, "max_s": bound}
