@@ -241,3 +241,17 @@ def test_progress_bar_counts_done_failed_and_eta() -> None:
     quiet = io.StringIO()  # not a terminal: no bar in logs
     Progress(4, quiet).step(True)
     assert quiet.getvalue() == ""
+
+
+def test_rerun_with_an_infinite_setting_is_skipped(
+    fleet: tuple[Path, dict[str, str]], scheduler: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """An override the JSON record cannot hold as a number (inf is written null) still matches on rerun."""
+    root, _ = fleet
+    inputs = [str(root / "campaign/day0/imu00.csv")]
+    args = ["batch", *inputs, "-o", str(tmp_path / "inf"), "--scheduler", scheduler, "--method", "kf-zvc"]
+    args += ["--set", "zvc.max_detrend_s=inf,20"]
+    assert main(args) == 0
+    assert "ran 2, skipped 0" in capsys.readouterr().out
+    assert main(args) == 0
+    assert "ran 0, skipped 2" in capsys.readouterr().out

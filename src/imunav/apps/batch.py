@@ -328,9 +328,12 @@ def _previous(job: dict[str, Any]) -> dict[str, Any] | None:
             return None
     except (OSError, ValueError):
         return None
+    from imunav.writers import to_jsonable
+
     signature = {k: job[k] for k in ("method", "preset", "causal", "override")}
     row = record.get("row")
-    if record.get("job") != json.loads(json.dumps(signature)) or not isinstance(row, dict):
+    # the job as run_job wrote it: through to_jsonable, so an inf setting reads back as null
+    if record.get("job") != json.loads(json.dumps(to_jsonable(signature))) or not isinstance(row, dict):
         return None
     if row.get("status") == "ok" and not Path(job["tum"]).is_file():
         return None
