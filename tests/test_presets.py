@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import imunav
-from imunav.presets import GaitSettings, choose_preset
+from imunav.presets import GaitSettings, choose_preset, get_preset
 from imunav.records import ImuLog
+from imunav.settings import NavSettings
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 G = 9.80665
@@ -89,3 +91,35 @@ def test_real_recordings() -> None:
         log = imunav.read(DATA / rel)
         name, why = choose_preset(log)
         assert name == want, (rel, why)
+
+
+def _loop_closure_m(log: ImuLog, settings: NavSettings) -> float:
+    traj = imunav.navigate(log, settings=settings)  # method "auto": the settings' default_method
+    return float(np.linalg.norm(traj.pos_w_m[-1] - traj.pos_w_m[0]))
+
+
+def test_the_chosen_preset_closes_the_embedded_walk() -> None:
+    """No flags: the preset chosen from the log and its default method (eskf with the stance
+    settings) close the x-io short walk within 0.15 m, the issue's no-flag target (0.145 m
+    measured; deterministic on a fixed log). kf-zvc, the preset's method before, left 0.93 m, and
+    eskf with the quadrotor's gates and floors 67.7 m."""
+    from imunav.apps.demo import WALK, sample_path
+
+    with pytest.warns(imunav.ImuNavWarning, match="repeated row"):
+        log = imunav.read(sample_path("") / WALK)
+    name, _ = choose_preset(log)
+    assert name == "foot"
+    foot = get_preset(name)
+    assert _loop_closure_m(log, foot) < 0.15
+    assert _loop_closure_m(log, replace(foot, default_method="kf-zvc")) > 0.5  # what it replaced
+
+
+def test_the_foot_preset_closes_the_long_walk() -> None:
+    """The x-io long walk (its 7-period gap at 53.6 s accepted, as ``--max-gap 10``): within 0.6 m,
+    the issue's no-flag target (0.498 m measured; kf-zvc 0.86 m)."""
+    if not DATA.is_dir():
+        pytest.skip(f"real data folder {DATA} not present (see SOURCES.md)")
+    with pytest.warns(imunav.ImuNavWarning):
+        log = imunav.read(DATA / "xio_gait_tracking_ngimu/long_walk.csv")
+    foot = replace(get_preset("foot"), max_gap_periods=10.0)
+    assert _loop_closure_m(log, foot) < 0.6

@@ -164,7 +164,7 @@ def _navigated_line(whole: Any, traj: Any, segments: list[Any]) -> str:
 def _cmd_methods(_args: argparse.Namespace, out: TextIO) -> int:
     for m in METHODS.values():
         print(f"{m.name:8s} {m.description}", file=out)
-    print(f"{DEFAULT_METHOD:8s} the default: eskf, or kf-zvc with the foot preset", file=out)
+    print(f"{DEFAULT_METHOD:8s} the default: eskf (with the foot preset: its stance settings)", file=out)
     return 0
 
 
@@ -337,8 +337,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--method",
         default=DEFAULT_METHOD,
         choices=(DEFAULT_METHOD, *METHODS),
-        help=f"navigation method (default {DEFAULT_METHOD}: eskf, or kf-zvc with the foot preset); "
-        "see 'imunav methods'",
+        help=f"navigation method (default {DEFAULT_METHOD}: eskf); see 'imunav methods'",
     )
     p.add_argument("--plot", metavar="DIR", help="write PNG figures into DIR")
     p.add_argument("--summary", metavar="JSON", help="write the run summary as JSON")

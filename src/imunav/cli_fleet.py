@@ -55,7 +55,7 @@ def add_batch_parser(sub: Any) -> None:
         "--method",
         default=DEFAULT_METHOD,
         choices=(DEFAULT_METHOD, *METHODS),
-        help=f"default {DEFAULT_METHOD} (eskf; kf-zvc with the foot preset)",
+        help=f"default {DEFAULT_METHOD} (eskf)",
     )
     p.add_argument(
         "--preset",

@@ -15,10 +15,10 @@ eskf       beyond the paper: a 15-state error-state Kalman filter; the rest cand
            acceleration rejection; RTS-smoothed offline (imunav.kalman.eskf) (the default)
 =========  =========================================================================
 
-``auto`` (:data:`DEFAULT_METHOD`) is the settings' ``default_method``: ``eskf``, except for the
-``foot`` preset (``kf-zvc``: the error-state filter's stillness test rejects the stances of a
-foot shaken by its heel strikes). It does not look at the log: the CLI chooses the preset from
-the log first (:func:`imunav.presets.choose_preset`), the library takes the settings it is given.
+``auto`` (:data:`DEFAULT_METHOD`) is the settings' ``default_method``: ``eskf`` (the ``foot``
+preset's with its stance settings, :data:`imunav.presets.FOOT_ESKF`). It does not look at the
+log: the CLI chooses the preset from the log first (:func:`imunav.presets.choose_preset`), the
+library takes the settings it is given.
 ``kf-zvc`` stays the paper's method, reproducible exactly.
 """
 

@@ -447,8 +447,7 @@ def navigate(
     ----------
     log : ImuLog
     method : {"auto", "raw", "lpf", "kf", "kf-zvc", "eskf"}
-        See :mod:`imunav.methods`; ``"auto"``: ``settings.default_method`` (eskf; the foot
-        preset's: kf-zvc).
+        See :mod:`imunav.methods`; ``"auto"``: ``settings.default_method`` (eskf).
     settings : NavSettings, optional
     static : (start_s, stop_s), optional
         The static period to calibrate from; found automatically at the start when omitted.

@@ -4,11 +4,25 @@
 samples at 100 Hz). ``foot`` is for a foot-mounted IMU, at rest only during each stance
 (0.2-0.5 s) and with impacts: a short window, short runs and looser thresholds, and no
 accelerometer bias from poses (stances are short and shaken by the impacts; on the short walk it
-estimated an implausible 0.35 m/s^2). Chosen on the x-io Gait-Tracking walks (``../shared/data``):
-loop closure 0.93 m / 0.86 m (short / long walk) against 3.4 m / 109 m with ``quad``; the
-authors' own method reaches 0.082 m / 0.421 m. Its default method is ``kf-zvc``: the error-state
-filter's stillness test rejects most stances of a foot shaken by its heel strikes (loop closure
-67.7 m / 1080 m with ``eskf``).
+estimated an implausible 0.35 m/s^2).
+
+Its method is ``eskf``, with three changes for a stance (:data:`FOOT_ESKF`):
+
+* no velocity gate (``rest_force_after_s=0``): a detected stance is a zero-velocity update, as
+  in every foot-mounted INS (and in ``kf-zvc``). The filter's velocity covariance after a swing
+  (0.5-10 rad/s, heel strikes) is too small to judge it: with the gate the x-io walks close
+  their loops at 10.0 m / 10.5 m. The stillness test still applies.
+* a zero-rate update floor of 0.05 rad/s, a quarter of the detector's 0.2 rad/s floor: a foot
+  at stance rolls on its sole, so its rate is not the gyro bias at the static period's noise
+  level. With the quadrotor's 1e-4 rad/s (or 0.01) the bias absorbs the stances' roll and the
+  loops end 8-26 m off; 0.2 rad/s, or no zero-rate update, gives the same as 0.05.
+* a rest-gravity floor of 0.5 m/s^2 for the same reason (the impacts ring through the stance;
+  with the quadrotor's 0.005 m/s^2: 16.7 m / 132 m).
+
+Chosen on the x-io Gait-Tracking walks (``../shared/data``), the only foot-mounted logs here:
+loop closure 0.145 m / 0.498 m (short / long walk; ``kf-zvc`` with the same detector 0.93 m /
+0.86 m; the authors' own method 0.082 m / 0.421 m). The one-at-a-time sensitivity of these and
+of the detector's settings is in docs/paper.md ("Foot-mounted walks").
 """
 
 from __future__ import annotations
@@ -19,11 +33,15 @@ import numpy as np
 
 from imunav.errors import SettingsError
 from imunav.frames import STANDARD_GRAVITY_MPS2
+from imunav.kalman.eskf import EskfSettings
 from imunav.records import ImuLog
 from imunav.runs import run_bounds
 from imunav.settings import NavSettings
 from imunav.stationary import StationarySettings
 from imunav.zvc import ZvcSettings
+
+#: The error-state filter at a stance (see the module docstring for each choice).
+FOOT_ESKF = EskfSettings(rest_force_after_s=0.0, zero_rate_floor_radps=0.05, gravity_floor_mps2=0.5)
 
 PRESETS: dict[str, NavSettings] = {
     "quad": NavSettings(),
@@ -38,7 +56,7 @@ PRESETS: dict[str, NavSettings] = {
             accel_floor_mps2=1.0,
         ),
         zvc=ZvcSettings(pose_accel_bias=False),
-        default_method="kf-zvc",
+        eskf=FOOT_ESKF,
     ),
 }
 

@@ -67,7 +67,7 @@ class NavSettings:
         ``Trajectory.pos_std_m`` (:mod:`imunav.validity`).
     default_method : str
         What ``method="auto"`` (the default of ``navigate``, the ``Navigator`` and the CLI) runs:
-        ``eskf``; the ``foot`` preset's is ``kf-zvc`` (:mod:`imunav.methods`).
+        ``eskf`` (:mod:`imunav.methods`).
     """
 
     static: StaticSettings = field(default_factory=StaticSettings)

@@ -28,7 +28,7 @@ def sample_path(name: str = SAMPLE) -> Path:
 
 
 def _walk(out_dir: Path, out: TextIO) -> None:
-    """The real foot-mounted walk: loop-closure error of every method (preset ``foot`` for kf-zvc)."""
+    """The real foot-mounted walk: loop-closure error of every method (preset ``foot`` for all)."""
     import warnings
 
     from imunav.apps.suite import XIO_PUBLISHED_M
