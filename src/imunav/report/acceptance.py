@@ -51,12 +51,13 @@ class Check:
     sampling: str = "average"
 
 
-def _path_length(pos: FloatArray) -> float:
+def path_length(pos: FloatArray) -> float:
+    """Length of a polyline of positions (n, 3), m."""
     return float(np.sum(np.linalg.norm(np.diff(pos, axis=0), axis=1)))
 
 
 def _end_error_pct(traj: Trajectory, truth: GroundTruth) -> float:
-    return float(100 * np.linalg.norm(traj.pos_w_m[-1] - truth.pos_w_m[-1]) / _path_length(truth.pos_w_m))
+    return float(100 * np.linalg.norm(traj.pos_w_m[-1] - truth.pos_w_m[-1]) / path_length(truth.pos_w_m))
 
 
 def _roll_error_deg(traj: Trajectory, truth: GroundTruth) -> float:
@@ -159,7 +160,7 @@ def long_flight_check(duration_s: float = 600.0) -> Check:
     )
 
 
-def _check(name: str) -> Check:
+def get_check(name: str) -> Check:
     table = {**CHECKS, **FLIGHT_CHECKS}
     if name in table:
         return table[name]
@@ -170,7 +171,7 @@ def _check(name: str) -> Check:
 
 def noise_only_errors() -> Any:
     """The MEMS model's white noise and nothing else (no bias, drift, scale, misalignment,
-    mounting): what is left is the floor no IMU-only method can go below (``--noise-only``)."""
+    mounting; ``--noise-only``). The floor under it is :mod:`imunav.report.bound`'s."""
     from imunav.sim import SensorErrors, TriadErrors
 
     mems = SensorErrors()
@@ -197,7 +198,7 @@ def run_check(
     name: str, seeds: Iterable[int], method: str = "kf-zvc", settings: NavSettings | None = None
 ) -> FloatArray:
     """Scores of check ``name`` (core or flight) for each seed."""
-    check = _check(name)
+    check = get_check(name)
     scores = []
     for seed in seeds:
         log, truth = simulate_case(check, seed)
@@ -207,7 +208,7 @@ def run_check(
 
 def summarise(name: str, scores: FloatArray) -> dict[str, Any]:
     """Median, 90th percentile, worst and the target of one check."""
-    check = _check(name)
+    check = get_check(name)
     return {
         "check": name,
         "unit": check.unit,
@@ -457,7 +458,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", default="out/acceptance.json", help="where to write the JSON")
     parser.add_argument("--no-fusion", action="store_true", help="skip imufusion's AHRS")
     parser.add_argument("--variants", action="store_true", help="the settings-variant table (core checks)")
-    parser.add_argument("--noise-only", action="store_true", help="sensor white noise only: the noise floor")
+    parser.add_argument("--noise-only", action="store_true", help="white noise only")
     parser.add_argument("--detector", choices=DETECTORS, help="rest detector (default: the settings')")
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     t0 = time.perf_counter()
@@ -483,12 +484,11 @@ def main(argv: list[str] | None = None) -> int:
         errors=noise_only_errors() if args.noise_only else None,
         settings=chosen,
     )
-    elapsed = time.perf_counter() - t0
+    result["elapsed_s"] = elapsed = time.perf_counter() - t0
     print(f"Monte-Carlo acceptance, {args.seeds} seeds per check: median (90th percentile)\n")
     print(result_table(result))
     print(f"\n({elapsed:.0f} s)")
     result["summary"] = summary_rows(result)
-    result["elapsed_s"] = elapsed
     path = Path(args.json)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(result, indent=1, allow_nan=True), encoding="utf-8")
