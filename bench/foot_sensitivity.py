@@ -12,6 +12,7 @@ import sys
 import warnings
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -34,91 +35,40 @@ def main() -> None:
     warnings.simplefilter("ignore")
     logs = [read(data / "xio_gait_tracking_ngimu" / f"{w}_walk.csv") for w in ("short", "long")]
     foot = replace(get_preset("foot"), max_gap_periods=10.0)
-    e, s = foot.eskf, foot.stationary
-    rows: list[tuple[str, str, NavSettings, bool]] = [
-        ("none (the preset: `eskf`, offline, RTS-smoothed)", "eskf", foot, False),
+    quad = {"rest_force_after_s": 1.0, "zero_rate_floor_radps": 1e-4, "gravity_floor_mps2": 0.005}
+    #: (row label, change to the foot preset's eskf settings, change to its detector settings)
+    eskf_rows: list[tuple[str, dict[str, Any], dict[str, Any]]] = [
+        ("none (the preset: `eskf`, offline, RTS-smoothed)", {}, {}),
+        ("velocity gate on (`rest_force_after_s` 1 s, the quadrotor's)", {"rest_force_after_s": 1.0}, {}),
+        ("zero-rate floor 1e-4 rad/s (the quadrotor's)", {"zero_rate_floor_radps": 1e-4}, {}),
+        ("zero-rate floor 0.01 rad/s", {"zero_rate_floor_radps": 0.01}, {}),
+        ("zero-rate floor 0.2 rad/s", {"zero_rate_floor_radps": 0.2}, {}),
+        ("no zero-rate update", {"zero_rate": False}, {}),
+        ("rest-gravity floor 0.005 m/s² (the quadrotor's)", {"gravity_floor_mps2": 0.005}, {}),
+        ("no rest-gravity update", {"rest_gravity": False}, {}),
+        ("all three as the quadrotor's (the preset before)", quad, {}),
+        ("no stillness test", {"still_test": False}, {}),
+        ("zero-velocity std 0.005 m/s (0.01)", {"zupt_std_mps": 0.005}, {}),
+        ("zero-velocity std 0.02 m/s", {"zupt_std_mps": 0.02}, {}),
+        ("covariance epoch 0.025 s (0.05)", {"cov_period_s": 0.025}, {}),
+        ("covariance epoch 0.1 s", {"cov_period_s": 0.1}, {}),
+        ("detector window 0.05 s (0.1)", {}, {"window_s": 0.05}),
+        ("detector window 0.2 s", {}, {"window_s": 0.2}),
+        ("detector gyro floor 0.1 rad/s (0.2)", {}, {"gyro_floor_radps": 0.1}),
+        ("detector gyro floor 0.5 rad/s", {}, {"gyro_floor_radps": 0.5}),
+        ("detector accel floor 0.5 m/s² (1)", {}, {"accel_floor_mps2": 0.5}),
+        ("detector accel floor 2 m/s²", {}, {"accel_floor_mps2": 2.0}),
+    ]
+    rows = [
         (
-            "velocity gate on (`rest_force_after_s` 1 s, the quadrotor's)",
+            label,
             "eskf",
-            replace(foot, eskf=replace(e, rest_force_after_s=1.0)),
+            replace(foot, eskf=replace(foot.eskf, **de), stationary=replace(foot.stationary, **ds)),
             False,
-        ),
-        (
-            "zero-rate floor 1e-4 rad/s (the quadrotor's)",
-            "eskf",
-            replace(foot, eskf=replace(e, zero_rate_floor_radps=1e-4)),
-            False,
-        ),
-        (
-            "zero-rate floor 0.01 rad/s",
-            "eskf",
-            replace(foot, eskf=replace(e, zero_rate_floor_radps=0.01)),
-            False,
-        ),
-        (
-            "zero-rate floor 0.2 rad/s",
-            "eskf",
-            replace(foot, eskf=replace(e, zero_rate_floor_radps=0.2)),
-            False,
-        ),
-        ("no zero-rate update", "eskf", replace(foot, eskf=replace(e, zero_rate=False)), False),
-        (
-            "rest-gravity floor 0.005 m/s² (the quadrotor's)",
-            "eskf",
-            replace(foot, eskf=replace(e, gravity_floor_mps2=0.005)),
-            False,
-        ),
-        ("no rest-gravity update", "eskf", replace(foot, eskf=replace(e, rest_gravity=False)), False),
-        (
-            "all three as the quadrotor's (the preset before)",
-            "eskf",
-            replace(
-                foot,
-                eskf=replace(e, rest_force_after_s=1.0, zero_rate_floor_radps=1e-4, gravity_floor_mps2=0.005),
-            ),
-            False,
-        ),
-        ("no stillness test", "eskf", replace(foot, eskf=replace(e, still_test=False)), False),
-        (
-            "zero-velocity std 0.005 m/s (0.01)",
-            "eskf",
-            replace(foot, eskf=replace(e, zupt_std_mps=0.005)),
-            False,
-        ),
-        ("zero-velocity std 0.02 m/s", "eskf", replace(foot, eskf=replace(e, zupt_std_mps=0.02)), False),
-        (
-            "covariance epoch 0.025 s (0.05)",
-            "eskf",
-            replace(foot, eskf=replace(e, cov_period_s=0.025)),
-            False,
-        ),
-        ("covariance epoch 0.1 s", "eskf", replace(foot, eskf=replace(e, cov_period_s=0.1)), False),
-        ("detector window 0.05 s (0.1)", "eskf", replace(foot, stationary=replace(s, window_s=0.05)), False),
-        ("detector window 0.2 s", "eskf", replace(foot, stationary=replace(s, window_s=0.2)), False),
-        (
-            "detector gyro floor 0.1 rad/s (0.2)",
-            "eskf",
-            replace(foot, stationary=replace(s, gyro_floor_radps=0.1)),
-            False,
-        ),
-        (
-            "detector gyro floor 0.5 rad/s",
-            "eskf",
-            replace(foot, stationary=replace(s, gyro_floor_radps=0.5)),
-            False,
-        ),
-        (
-            "detector accel floor 0.5 m/s² (1)",
-            "eskf",
-            replace(foot, stationary=replace(s, accel_floor_mps2=0.5)),
-            False,
-        ),
-        (
-            "detector accel floor 2 m/s²",
-            "eskf",
-            replace(foot, stationary=replace(s, accel_floor_mps2=2.0)),
-            False,
-        ),
+        )
+        for label, de, ds in eskf_rows
+    ]
+    rows += [
         ("`kf-zvc` with the foot preset (its method before)", "kf-zvc", foot, False),
         ("causal (`Navigator`: no smoother)", "eskf", foot, True),
         ("`kf-zvc` causal", "kf-zvc", foot, True),

@@ -1,65 +1,100 @@
-"""The error floor of the simulated checks (imunav.report.bound) against closed forms."""
+"""The error floor of the simulated checks (imunav.report.bound) against closed forms and invariances."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from imunav.report.bound import end_position_cov, pooled_end_error_pct
 
 G = 9.80665
+SIGMA_A, SIGMA_G = 0.02, 0.002  # the MEMS model's white noise per sample
 
 
-def _level_log(segments: list[tuple[float, bool]], rate_hz: float = 100.0) -> tuple[np.ndarray, ...]:
-    """A level body at rest in truth, with the given (duration, told at rest) segments."""
+def _log(segments: list[tuple[float, bool]], yaw_in_motion_rad: float = 0.0, rate_hz: float = 100.0) -> tuple:
+    """A level body (truth at rest), told at rest or not per (duration, rest) segment; it yaws by
+    ``yaw_in_motion_rad`` at a constant rate over the stretches that are not rests."""
     flags = np.concatenate([np.full(round(d * rate_hz), rest) for d, rest in segments])
     t = np.arange(flags.size) / rate_hz
-    rot = np.broadcast_to(np.eye(3), (t.size, 3, 3)).copy()
-    accel = np.tile([0.0, 0.0, G], (t.size, 1))
-    return t, rot, accel, flags
+    yaw = np.cumsum(np.where(flags, 0.0, yaw_in_motion_rad / max(1, int(np.sum(~flags)))))
+    rot = Rotation.from_euler("z", yaw[:, None]).as_matrix().reshape(-1, 3, 3)
+    force_b = np.tile([0.0, 0.0, G], (t.size, 1))
+    return t, rot, force_b, flags
 
 
 @pytest.mark.parametrize("gaps", [[4.0], [2.0, 2.0], [1.0, 3.0]])
 def test_vertical_floor_is_the_integrated_brownian_bridge(gaps: list[float]) -> None:
-    """Vertically, white accelerometer noise (density^2 q = sigma^2 dt) between two exact rests
-    leaves a position variance of q T^3 / 12 per unaided stretch T (the integral of a Brownian
-    bridge); stretches add. Tolerance 3 %: the sums of a 100 Hz log exceed the integral by
-    O(dt / T), 1.1-2.1 % for these stretches (deterministic: no random draw)."""
-    sigma, rate = 0.02, 100.0
+    """Vertically, white accelerometer noise (q = sigma^2 dt) between two exact rests leaves a
+    position variance of q T^3 / 12 per unaided stretch T (the integral of a Brownian bridge);
+    stretches add. Tolerance 3 %: the sums of a 100 Hz log exceed the integral by O(dt / T),
+    0.7-1.5 % for these stretches (deterministic: no random draw)."""
     segments = [(2.0, True)]
     for g in gaps:
         segments += [(g, False), (1.0, True)]
-    t, rot, accel, rest = _level_log(segments, rate)
-    cov = end_position_cov(t, rot, accel, rest, sigma, 0.0)
-    q = sigma**2 / rate
-    expected = sum(q * g**3 / 12.0 for g in gaps)
-    assert cov[2, 2] == pytest.approx(expected, rel=0.03)
-    # with a level body and no gyro noise, the tilt is pinned at rest: horizontal = vertical
-    assert cov[0, 0] == pytest.approx(cov[2, 2], rel=0.03)
+    t, rot, force_b, rest = _log(segments)
+    cov = end_position_cov(t, rot, force_b, rest, rest, SIGMA_A, 0.0)
+    q = SIGMA_A**2 / 100.0
+    assert cov[2, 2] == pytest.approx(sum(q * g**3 / 12.0 for g in gaps), rel=0.03)
+    # level, no gyro noise: the tilt is pinned at rest, so the horizontal axes see the same
+    assert cov[0, 0] == pytest.approx(cov[2, 2], rel=1e-6)
 
 
-def test_gyro_noise_and_unknown_biases_only_add() -> None:
-    """More error sources can only widen the floor; a rest in the middle narrows it."""
-    t, rot, accel, rest = _level_log([(2.0, True), (4.0, False), (1.0, True)])
-    base = np.trace(end_position_cov(t, rot, accel, rest, 0.02, 0.0))
-    gyro = np.trace(end_position_cov(t, rot, accel, rest, 0.02, 0.002))
-    biased = np.trace(
-        end_position_cov(t, rot, accel, rest, 0.02, 0.002, accel_bias_std=0.04, gyro_bias_std=0.004)
-    )
-    assert base < gyro <= biased * (1 + 1e-9)
-    t2, rot2, accel2, rest2 = _level_log([(2.0, True), (2.0, False), (0.5, True), (2.0, False), (1.0, True)])
-    assert np.trace(end_position_cov(t2, rot2, accel2, rest2, 0.02, 0.002)) < gyro
+def test_unknown_biases_widen_the_floor_only_once_the_body_yaws() -> None:
+    """Levelling cannot tell a horizontal accelerometer bias from a tilt: without a yaw its prior
+    changes nothing (to 1e-6); a 90 deg yaw in motion makes it an error (+7.6 % of the trace with
+    the MEMS prior 0.04 m/s^2; asserted > 5 %), and an unknown gyro bias adds too (+3.6 %; > 2 %)."""
+    segments = [(2.0, True), (4.0, False), (1.0, True)]
+
+    def trace(yaw: float, **bias: float) -> float:
+        t, rot, force_b, rest = _log(segments, yaw)
+        return float(np.trace(end_position_cov(t, rot, force_b, rest, rest, SIGMA_A, SIGMA_G, **bias)))
+
+    assert trace(0.0, accel_bias_std_mps2=0.04) == pytest.approx(trace(0.0), rel=1e-6)
+    base = trace(np.pi / 2)
+    assert trace(np.pi / 2, accel_bias_std_mps2=0.04) > 1.05 * base
+    assert trace(np.pi / 2, gyro_bias_std_radps=0.004) > 1.02 * base
+    t, rot, force_b, rest = _log([(2.0, True), (2.0, False), (0.5, True), (2.0, False), (1.0, True)])
+    assert np.trace(end_position_cov(t, rot, force_b, rest, rest, SIGMA_A, SIGMA_G)) < trace(
+        0.0
+    )  # a rest helps
+
+
+def test_a_constant_yaw_of_the_whole_case_rotates_the_floor() -> None:
+    """The world frame's yaw is a convention: rotating every attitude by R0 gives R0 P R0^T."""
+    t, rot, force_b, rest = _log([(2.0, True), (4.0, False), (1.0, True)], np.pi / 2)
+    r0 = Rotation.from_euler("z", 0.7).as_matrix()
+    kw = {"accel_bias_std_mps2": 0.04, "gyro_bias_std_radps": 0.004}
+    p = end_position_cov(t, rot, force_b, rest, rest, SIGMA_A, SIGMA_G, **kw)
+    p0 = end_position_cov(t, np.einsum("ij,njk->nik", r0, rot), force_b, rest, rest, SIGMA_A, SIGMA_G, **kw)
+    np.testing.assert_allclose(p0, r0 @ p @ r0.T, rtol=0, atol=1e-9 * np.abs(p).max())
+
+
+def test_a_yaw_at_hover_is_zero_velocity_but_not_still() -> None:
+    """The floor's two masks come from the simulator: during a yaw at hover the velocity is zero
+    but the body turns, so the gyro does not read its bias there (no zero-rate look)."""
+    from imunav.report.acceptance import get_check, noise_only_errors, simulate_case
+    from imunav.sim.generate import STATIONARY_KEY
+
+    log, truth = simulate_case(get_check("quad-yaw-translate"), 0, noise_only_errors())
+    assert truth.vel_w_mps is not None
+    zero_vel = np.linalg.norm(truth.vel_w_mps, axis=1) == 0.0
+    still = np.asarray(truth.meta[STATIONARY_KEY], dtype=bool)
+    turning = zero_vel & (np.linalg.norm(log.gyro_b_radps, axis=1) > 0.1)
+    assert turning.sum() > 50
+    assert not still[turning].any()
+    assert still[zero_vel & ~turning].mean() > 0.9
 
 
 def test_the_floor_is_below_the_error_of_the_default_method() -> None:
-    """On the checks' own logs, the default method (which must find rests and attitude itself)
+    """On the checks' own logs the default method, which must find rests and attitude itself,
     does not beat the floor: its median end error over 6 seeds is above the floor's median."""
     from imunav import navigate
     from imunav.report.acceptance import get_check, noise_only_errors, simulate_case
 
     check = get_check("quad-minjerk")
     ours = [
-        check.score(navigate(log, "eskf"), truth)
+        check.score(navigate(log), truth)
         for log, truth in (simulate_case(check, s, noise_only_errors()) for s in range(6))
     ]
     assert np.median(ours) > np.median(pooled_end_error_pct("quad-minjerk", range(6), draws=500))

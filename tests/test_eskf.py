@@ -344,5 +344,5 @@ def test_steady_tilted_acceleration_is_not_taken_for_rest() -> None:
         imunav.navigate(log, "eskf", replace(base, eskf=replace(base.eskf, still_test=False))), truth
     )
     assert without > 10.0, without  # the failure this test guards against
-    # target median 0.7 %, p90 2 % of path (issue 9); the noise floor of this draw is ~0.8 %
+    # target median 0.7 %, p90 2 % of path (issue 9); the floor's median (report.bound) is 0.62 %
     assert with_test < 2.0, with_test

@@ -30,6 +30,7 @@ import numpy as np
 
 from imunav.drag import DragModel
 from imunav.errors import CalibrationError
+from imunav.frames import skew
 from imunav.records import FloatArray, GroundTruth, ImuLog
 
 __all__ = ["DragBlocks", "check_drag", "drag_blocks", "fit_drag"]
@@ -53,18 +54,10 @@ class DragBlocks(NamedTuple):
     airborne: np.ndarray[Any, np.dtype[np.bool_]]
 
 
-def _skew(v: FloatArray) -> FloatArray:
-    """(m, 3, 3) cross-product matrices of (m, 3) vectors."""
-    out = np.zeros((v.shape[0], 3, 3))
-    out[:, 0, 1], out[:, 0, 2], out[:, 1, 2] = -v[:, 2], v[:, 1], -v[:, 0]
-    out[:, 1, 0], out[:, 2, 0], out[:, 2, 1] = v[:, 2], -v[:, 1], v[:, 0]
-    return out
-
-
 def _lever_matrix(rate_b: FloatArray, alpha_b: FloatArray) -> FloatArray:
     """(m, 3, 3) A with A r = alpha x r + omega x (omega x r)."""
-    w = _skew(rate_b)
-    return np.asarray(_skew(alpha_b) + w @ w, dtype=np.float64)
+    w = skew(rate_b)
+    return np.asarray(skew(alpha_b) + w @ w, dtype=np.float64)
 
 
 def drag_blocks(log: ImuLog, truth: GroundTruth, block_s: float = 0.05) -> DragBlocks:

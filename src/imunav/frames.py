@@ -99,6 +99,14 @@ def specific_force_to_world_accel(
     return acc_w
 
 
+def skew(v: FloatArray) -> FloatArray:
+    """(m, 3, 3) cross-product matrices ``[v x]`` of (m, 3) vectors: ``skew(v)[i] @ u = v[i] x u``."""
+    out = np.zeros((v.shape[0], 3, 3))
+    out[:, 0, 1], out[:, 0, 2], out[:, 1, 2] = -v[:, 2], v[:, 1], -v[:, 0]
+    out[:, 1, 0], out[:, 2, 0], out[:, 2, 1] = v[:, 2], -v[:, 1], v[:, 0]
+    return out
+
+
 def wrap_angle(angle_rad: ArrayLike) -> FloatArray:
     """Wrap angles to [-pi, pi)."""
     a = np.asarray(angle_rad, dtype=np.float64)

@@ -7,7 +7,7 @@ raw        calibrated strapdown integration (exact rotation increments), no filt
 lpf        the paper's low-pass baseline: Butterworth on gyro and accel, then as raw
 kf         the paper's per-axis Kalman filters, no stationary compensation (predict only)
 kf-zvc     the full paper method: filters + stationary detection (Alg. 1) + ZVC (Alg. 2)
-           + offline linear detrending (the paper's; the foot preset's default)
+           + offline linear detrending (the paper's)
 eskf       beyond the paper: a 15-state error-state Kalman filter; the rest candidates of Alg. 1
            are accepted only when the body is still by the filter's own state (rate = bias,
            specific force = gravity) and its velocity prediction agrees (chi-squared gates), then

@@ -10,8 +10,10 @@ Its method is ``eskf``, with three changes for a stance (:data:`FOOT_ESKF`):
 
 * no velocity gate (``rest_force_after_s=0``): a detected stance is a zero-velocity update, as
   in every foot-mounted INS (and in ``kf-zvc``). The filter's velocity covariance after a swing
-  (0.5-10 rad/s, heel strikes) is too small to judge it: with the gate the x-io walks close
-  their loops at 10.0 m / 10.5 m. The stillness test still applies.
+  (up to 11 rad/s, heel strikes) is too small to judge it: with the gate the x-io walks close
+  their loops at 10.0 m / 10.5 m. The stillness test still applies; a block that passes it is
+  forced, so its zero-rate, rest-gravity (and, if enabled, position-hold) updates skip their
+  gates too, and so would rotor-drag updates with ``--drag``.
 * a zero-rate update floor of 0.05 rad/s, a quarter of the detector's 0.2 rad/s floor: a foot
   at stance rolls on its sole, so its rate is not the gyro bias at the static period's noise
   level. With the quadrotor's 1e-4 rad/s (or 0.01) the bias absorbs the stances' roll and the

@@ -32,6 +32,7 @@ __all__ = [
     "as_time_series",
     "as_vector_series",
     "hand_over",
+    "path_length_m",
 ]
 
 
@@ -242,6 +243,11 @@ class Calibration:
         }
 
 
+def path_length_m(pos_m: FloatArray) -> float:
+    """Length of the polyline through the positions (n, 3), m."""
+    return float(np.sum(np.linalg.norm(np.diff(pos_m, axis=0), axis=1)))
+
+
 @dataclass(frozen=True, eq=False)
 class Trajectory:
     """A navigation result in the world frame (see the package docstring for the conventions).
@@ -340,7 +346,7 @@ class Trajectory:
     @property
     def path_length_m(self) -> float:
         """Length of the travelled path, m."""
-        return float(np.sum(np.linalg.norm(np.diff(self.pos_w_m, axis=0), axis=1)))
+        return path_length_m(self.pos_w_m)
 
 
 @dataclass(frozen=True, eq=False)

@@ -15,7 +15,7 @@ from scipy.spatial.transform import Rotation
 
 from imunav.evaluate.alignment import Alignment, align, yaw_offset
 from imunav.evaluate.association import associate, readonly, vec3
-from imunav.records import FloatArray, GroundTruth, Trajectory
+from imunav.records import FloatArray, GroundTruth, Trajectory, path_length_m
 
 #: Default horizons of the drift metric, s.
 DEFAULT_HORIZONS_S: tuple[float, ...] = (1.0, 5.0, 10.0, 30.0)
@@ -307,7 +307,7 @@ def evaluate(
 
     d_ours = pos[-1] - pos[0]
     d_true = tpos[-1] - tpos[0]
-    path = float(np.sum(np.linalg.norm(np.diff(tpos, axis=0), axis=1)))
+    path = path_length_m(tpos)
     epe = float(np.linalg.norm(err[-1]))
 
     att_err = att_rmse = final_att = None

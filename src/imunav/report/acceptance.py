@@ -33,7 +33,7 @@ import numpy as np
 
 from imunav import NavSettings, navigate
 from imunav.errors import ImuNavError
-from imunav.records import FloatArray, GroundTruth, ImuLog, Trajectory
+from imunav.records import FloatArray, GroundTruth, ImuLog, Trajectory, path_length_m
 from imunav.report.document import markdown_table
 from imunav.stationary import DETECTORS, StationarySettings
 
@@ -51,13 +51,8 @@ class Check:
     sampling: str = "average"
 
 
-def path_length(pos: FloatArray) -> float:
-    """Length of a polyline of positions (n, 3), m."""
-    return float(np.sum(np.linalg.norm(np.diff(pos, axis=0), axis=1)))
-
-
 def _end_error_pct(traj: Trajectory, truth: GroundTruth) -> float:
-    return float(100 * np.linalg.norm(traj.pos_w_m[-1] - truth.pos_w_m[-1]) / path_length(truth.pos_w_m))
+    return float(100 * np.linalg.norm(traj.pos_w_m[-1] - truth.pos_w_m[-1]) / path_length_m(truth.pos_w_m))
 
 
 def _roll_error_deg(traj: Trajectory, truth: GroundTruth) -> float:

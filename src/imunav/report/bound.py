@@ -1,23 +1,25 @@
-"""The floor under the simulated checks: the end-position error no IMU-only estimator can beat.
+"""The floor under the simulated checks: the end-position error of the best linearised estimate.
 
 For a simulated log the truth is known, so the error-state model of strapdown navigation can be
 linearised along the TRUE trajectory (world frame, z up; states: position, velocity, attitude
-error, gyro bias, accelerometer bias). A Kalman filter over that linear-Gaussian model, told the
-exact rest times (zero velocity, and zero rate so the gyro reads its bias, at every rest sample),
-with the sensor's white noise and the biases' prior, gives at the last sample the covariance of
-the best end-position estimate: the Cramér-Rao bound of this information (for a linear-Gaussian
-model the filter covariance is the bound, and at the last sample the smoother's equals the
-filter's). A real estimator also has to find the rests and its attitude, so it can only do
-worse; sensor errors beyond white noise and constant biases (drift, scale, misalignment) raise
-the bound, so the white-noise bound is a lower bound for the MEMS checks too.
+error, gyro bias, accelerometer bias). A Kalman filter over that linear-Gaussian model is told
+what an IMU-only estimator could at best know: the exact times of zero velocity (including a yaw
+at hover), the exact times the body is still (there the attitude is held and the gyro reads its
+bias), the sensor's white noise and the biases' prior. Its covariance at the last sample (where
+the smoother's equals the filter's) is the Cramér-Rao bound of that linearised model: no
+estimator of it has a smaller mean squared end error. A real estimator also has to find the rests
+and its attitude, and real sensors have more errors (drift, scale, misalignment), so it can only
+do worse on average; the median and 90th percentile printed here are those of Gaussian draws
+with that covariance, a reference for the checks' statistics, not a bound on each of them.
 
 ``python -m imunav.report.bound 20`` prints, for the flight checks of
-:mod:`imunav.report.acceptance`, the median and 90th percentile of the bound's end error in % of
-the path, pooled over seeds and draws of that Gaussian, beside the checks' targets.
+:mod:`imunav.report.acceptance`, the median and 90th percentile of those draws' end error in % of
+the path, pooled over seeds, beside the checks' targets.
 
 Error model (rad, m, s): ``dp' = dv``, ``dv' = [f_w x] phi + R_wb (b_a + n_a)``,
-``phi' = -R_wb (b_g + n_g)``, biases constant; per sample of step dt the velocity gets
-``(sigma_a dt)^2`` and the attitude ``(sigma_g dt)^2`` of noise (``sigma`` per sample).
+``phi' = -R_wb (b_g + n_g)`` in motion and ``phi' = 0`` while still, biases constant; per sample
+of step dt the velocity gets ``(sigma_a dt)^2`` and, in motion, the attitude ``(sigma_g dt)^2``
+of noise (``sigma`` per sample and axis).
 """
 
 from __future__ import annotations
@@ -26,68 +28,91 @@ import argparse
 from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from imunav.frames import euler_to_matrix, quat_wxyz_to_euler
-from imunav.records import FloatArray, GroundTruth, ImuLog
+from imunav.frames import euler_to_matrix, quat_wxyz_to_euler, skew
+from imunav.records import BoolArray, FloatArray, GroundTruth, ImuLog, path_length_m
 from imunav.sim import SensorErrors
+from imunav.sim.generate import STATIONARY_KEY
 
 __all__ = ["end_position_cov", "pooled_end_error_pct"]
 
-#: Variance of the exact-rest zero-velocity measurement, (m/s)^2: "known", numerically safe.
-_EXACT_VAR = 1e-8
+#: Variance of an exact zero-velocity measurement, (m/s)^2: "known", and still invertible.
+_EXACT_VEL_VAR_M2PS2 = 1e-12
 #: Prior variance of roll and pitch before the first rest, rad^2 (yaw is 0 by the world frame).
-_TILT_PRIOR_VAR = 1e-2
-
-
-def _skew(v: FloatArray) -> FloatArray:
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+_TILT_PRIOR_VAR_RAD2 = 1e-2
 
 
 def end_position_cov(
     t_s: FloatArray,
     rot_wb: FloatArray,
-    accel_b_mps2: FloatArray,
-    at_rest: np.ndarray,
-    accel_noise_std: float,
-    gyro_noise_std: float,
+    force_b_mps2: FloatArray,
+    zero_vel: BoolArray,
+    still: BoolArray,
+    accel_noise_mps2: ArrayLike,
+    gyro_noise_radps: ArrayLike,
     *,
-    accel_bias_std: float = 0.0,
-    gyro_bias_std: float = 0.0,
+    accel_bias_std_mps2: ArrayLike = 0.0,
+    gyro_bias_std_radps: ArrayLike = 0.0,
 ) -> FloatArray:
-    """Covariance (3, 3), m^2, of the best end-position estimate (see the module docstring).
+    """Covariance of the best end-position estimate of the linearised model (module docstring).
 
     Parameters
     ----------
-    t_s : (n,) sample times; rot_wb : (n, 3, 3) true attitude; accel_b_mps2 : (n, 3) true specific
-        force; at_rest : (n,) bool, true zero velocity (and rate) at the sample.
-    accel_noise_std, gyro_noise_std : per-sample white-noise std, m/s^2 and rad/s.
-    accel_bias_std, gyro_bias_std : prior std of the constant biases (0: known).
+    t_s : (n,) float
+        Sample times, s.
+    rot_wb : (n, 3, 3) float
+        True attitude (body to world).
+    force_b_mps2 : (n, 3) float
+        Specific force in the body frame (the true one, or a reading: only its Jacobian is used).
+    zero_vel, still : (n,) bool
+        True zero velocity at the sample; true rest (zero velocity and zero rate).
+    accel_noise_mps2, gyro_noise_radps : float or (3,)
+        White-noise std per sample and axis.
+    accel_bias_std_mps2, gyro_bias_std_radps : float or (3,)
+        Prior std of the constant biases (0: known).
+
+    Returns
+    -------
+    (3, 3) float
+        Position covariance at the last sample, m^2.
     """
-    f_w = np.einsum("nij,nj->ni", rot_wb, accel_b_mps2)
+    var_a = np.broadcast_to(np.asarray(accel_noise_mps2, dtype=np.float64) ** 2, (3,))
+    var_g = np.broadcast_to(np.asarray(gyro_noise_radps, dtype=np.float64) ** 2, (3,))
+    prior_bg = np.broadcast_to(np.asarray(gyro_bias_std_radps, dtype=np.float64) ** 2, (3,))
+    prior_ba = np.broadcast_to(np.asarray(accel_bias_std_mps2, dtype=np.float64) ** 2, (3,))
+    force_skew_w = skew(np.einsum("nij,nj->ni", rot_wb, force_b_mps2))
     p = np.zeros((15, 15))
-    p[6:8, 6:8] = np.eye(2) * _TILT_PRIOR_VAR
-    p[9:12, 9:12] = np.eye(3) * gyro_bias_std**2
-    p[12:15, 12:15] = np.eye(3) * accel_bias_std**2
-    # zero velocity; and zero rate (the gyro reads its bias) when the bias is unknown
-    m = 6 if gyro_bias_std > 0.0 else 3
-    h = np.zeros((m, 15))
-    h[0:3, 3:6] = np.eye(3)
-    if m == 6:
-        h[3:6, 9:12] = np.eye(3)
-    r = np.diag([_EXACT_VAR] * 3 + [max(gyro_noise_std**2, _EXACT_VAR)] * (m - 3))
+    p[6:8, 6:8] = np.eye(2) * _TILT_PRIOR_VAR_RAD2
+    p[9:12, 9:12] = np.diag(prior_bg)
+    p[12:15, 12:15] = np.diag(prior_ba)
+    rate_rows = bool(np.any(prior_bg > 0.0))  # a zero-rate look tells the gyro bias, if unknown
+    h_vel = np.zeros((3, 15))
+    h_vel[:, 3:6] = np.eye(3)
+    h_still = np.zeros((6 if rate_rows else 3, 15))
+    h_still[0:3, 3:6] = np.eye(3)
+    if rate_rows:
+        h_still[3:6, 9:12] = np.eye(3)
+    r_vel = np.eye(3) * _EXACT_VEL_VAR_M2PS2
+    r_still = np.diag(
+        np.concatenate([np.full(3, _EXACT_VEL_VAR_M2PS2), np.maximum(var_g, _EXACT_VEL_VAR_M2PS2)])
+    )
+    r_still = r_still[: h_still.shape[0], : h_still.shape[0]]
     f = np.eye(15)
     for k in range(1, t_s.size):
         dt = float(t_s[k] - t_s[k - 1])
         f[0:3, 3:6] = np.eye(3) * dt
-        f[3:6, 6:9] = _skew(f_w[k]) * dt
+        f[3:6, 6:9] = force_skew_w[k] * dt
         f[3:6, 12:15] = rot_wb[k] * dt
-        f[6:9, 9:12] = -rot_wb[k] * dt
+        # while still the attitude is held: the gyro's reading (bias + noise) is not integrated
+        f[6:9, 9:12] = 0.0 if still[k] else -rot_wb[k] * dt
         p = f @ p @ f.T
-        p[3:6, 3:6] += np.eye(3) * (accel_noise_std * dt) ** 2
-        p[6:9, 6:9] += np.eye(3) * (gyro_noise_std * dt) ** 2
-        if at_rest[k]:
-            s = h @ p @ h.T + r
-            gain = np.linalg.solve(s, h @ p).T
+        p[3:6, 3:6] += np.diag(var_a) * dt**2
+        if not still[k]:
+            p[6:9, 6:9] += np.diag(var_g) * dt**2
+        if zero_vel[k]:
+            h, r = (h_still, r_still) if still[k] else (h_vel, r_vel)
+            gain = np.linalg.solve(h @ p @ h.T + r, h @ p).T
             p = p - gain @ h @ p
             p = 0.5 * (p + p.T)
     return np.asarray(p[0:3, 0:3])
@@ -98,17 +123,18 @@ def _case_cov(log: ImuLog, truth: GroundTruth, errors: SensorErrors) -> FloatArr
     if truth.quat_wxyz is None or truth.vel_w_mps is None or truth.t_s.size != log.t_s.size:
         raise ValueError("the bound needs the simulator's attitude and velocity at every sample")
     rot_wb = euler_to_matrix(quat_wxyz_to_euler(truth.quat_wxyz))
-    at_rest = np.linalg.norm(truth.vel_w_mps, axis=1) == 0.0
-    gyro, accel = errors.gyro, errors.accel
+    zero_vel = np.linalg.norm(truth.vel_w_mps, axis=1) == 0.0
+    still = np.asarray(truth.meta[STATIONARY_KEY], dtype=bool) & zero_vel
     return end_position_cov(
         truth.t_s,
         rot_wb,
         log.accel_b_mps2,
-        at_rest,
-        float(np.mean(accel.noise_std)),
-        float(np.mean(gyro.noise_std)),
-        accel_bias_std=float(np.mean(accel.bias_sigma)),
-        gyro_bias_std=float(np.mean(gyro.bias_sigma)),
+        zero_vel,
+        still,
+        errors.accel.noise_std,
+        errors.gyro.noise_std,
+        accel_bias_std_mps2=errors.accel.bias_sigma,
+        gyro_bias_std_radps=errors.gyro.bias_sigma,
     )
 
 
@@ -118,7 +144,7 @@ def pooled_end_error_pct(name: str, seeds: Sequence[int], draws: int = 4000) -> 
     The logs are the checks' own (:func:`imunav.report.acceptance.simulate_case`) with white noise
     only; the bound's filter knows the MEMS bias priors (constant biases, zero in these logs).
     """
-    from imunav.report.acceptance import get_check, noise_only_errors, path_length, simulate_case
+    from imunav.report.acceptance import get_check, noise_only_errors, simulate_case
 
     rng = np.random.default_rng(2026)
     mems = SensorErrors()
@@ -127,18 +153,19 @@ def pooled_end_error_pct(name: str, seeds: Sequence[int], draws: int = 4000) -> 
         log, truth = simulate_case(get_check(name), seed, noise_only_errors())
         cov = _case_cov(log, truth, mems)
         e = rng.multivariate_normal(np.zeros(3), cov, size=draws)
-        out.append(np.linalg.norm(e, axis=1) / path_length(truth.pos_w_m) * 100.0)
+        out.append(np.linalg.norm(e, axis=1) / path_length_m(truth.pos_w_m) * 100.0)
     return np.concatenate(out)
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``python -m imunav.report.bound [SEEDS] [--checks A,B]``: the table of the module docstring."""
     from imunav.report.acceptance import get_check
 
     parser = argparse.ArgumentParser(prog="python -m imunav.report.bound", description=__doc__.split("\n")[0])
     parser.add_argument("seeds", type=int, nargs="?", default=20)
     parser.add_argument("--checks", default="quad-minjerk,quad-yaw-translate,quad-legs-minjerk")
     args = parser.parse_args(argv)
-    print("| check | target median (p90) | bound median (p90) |\n|---|---|---|")
+    print("| check | target median (p90) | floor median (p90) |\n|---|---|---|")
     for name in args.checks.split(","):
         e = pooled_end_error_pct(name, range(args.seeds))
         chk = get_check(name)
