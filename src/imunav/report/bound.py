@@ -77,27 +77,24 @@ def end_position_cov(
     (3, 3) float
         Position covariance at the last sample, m^2.
     """
-    var_a = np.broadcast_to(np.asarray(accel_noise_mps2, dtype=np.float64) ** 2, (3,))
-    var_g = np.broadcast_to(np.asarray(gyro_noise_radps, dtype=np.float64) ** 2, (3,))
-    prior_bg = np.broadcast_to(np.asarray(gyro_bias_std_radps, dtype=np.float64) ** 2, (3,))
-    prior_ba = np.broadcast_to(np.asarray(accel_bias_std_mps2, dtype=np.float64) ** 2, (3,))
+    var_a, var_g, prior_bg, prior_ba = (
+        np.broadcast_to(np.asarray(x, dtype=np.float64) ** 2, (3,))
+        for x in (accel_noise_mps2, gyro_noise_radps, gyro_bias_std_radps, accel_bias_std_mps2)
+    )
     force_skew_w = skew(np.einsum("nij,nj->ni", rot_wb, force_b_mps2))
     p = np.zeros((15, 15))
     p[6:8, 6:8] = np.eye(2) * _TILT_PRIOR_VAR_RAD2
     p[9:12, 9:12] = np.diag(prior_bg)
     p[12:15, 12:15] = np.diag(prior_ba)
-    rate_rows = bool(np.any(prior_bg > 0.0))  # a zero-rate look tells the gyro bias, if unknown
-    h_vel = np.zeros((3, 15))
-    h_vel[:, 3:6] = np.eye(3)
-    h_still = np.zeros((6 if rate_rows else 3, 15))
+    # moving at zero velocity: the velocity is known; still: the gyro reads its bias too (a known
+    # bias, prior 0, gains nothing from that look: its rows of P stay 0)
+    h_still = np.zeros((6, 15))
     h_still[0:3, 3:6] = np.eye(3)
-    if rate_rows:
-        h_still[3:6, 9:12] = np.eye(3)
-    r_vel = np.eye(3) * _EXACT_VEL_VAR_M2PS2
+    h_still[3:6, 9:12] = np.eye(3)
     r_still = np.diag(
         np.concatenate([np.full(3, _EXACT_VEL_VAR_M2PS2), np.maximum(var_g, _EXACT_VEL_VAR_M2PS2)])
     )
-    r_still = r_still[: h_still.shape[0], : h_still.shape[0]]
+    h_vel, r_vel = h_still[:3], r_still[:3, :3]
     f = np.eye(15)
     for k in range(1, t_s.size):
         dt = float(t_s[k] - t_s[k - 1])
