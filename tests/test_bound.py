@@ -98,3 +98,22 @@ def test_the_floor_is_below_the_error_of_the_default_method() -> None:
         for log, truth in (simulate_case(check, s, noise_only_errors()) for s in range(6))
     ]
     assert np.median(ours) > np.median(pooled_end_error_pct("quad-minjerk", range(6), draws=500))
+
+
+def test_scale_factor_errors_raise_the_floor_only_where_the_body_turns() -> None:
+    """A gyro scale-factor error k leaves a heading error k x (angle turned) that no rest reveals:
+    without rotation its prior changes nothing (to 1e-9); on the legs check (yaws of up to 180 deg
+    between legs) the MEMS priors (0.2 %) raise the floor's median (20 seeds: 0.257 -> 0.322 % of
+    path; asserted > 10 % on 4 seeds, measured +24 %)."""
+    t, rot, force_b, rest = _log([(2.0, True), (4.0, False), (1.0, True)])
+    rate = np.zeros_like(force_b)
+    base = end_position_cov(t, rot, force_b, rest, rest, SIGMA_A, SIGMA_G, rate_b_radps=rate)
+    scaled = end_position_cov(
+        t, rot, force_b, rest, rest, SIGMA_A, SIGMA_G, rate_b_radps=rate, gyro_scale_std=0.002
+    )
+    np.testing.assert_allclose(scaled, base, rtol=1e-9, atol=0)
+    with pytest.raises(ValueError, match="rate_b_radps"):
+        end_position_cov(t, rot, force_b, rest, rest, SIGMA_A, SIGMA_G, gyro_scale_std=0.002)
+    plain = np.median(pooled_end_error_pct("quad-legs-minjerk", range(4), draws=2000))
+    with_scale = np.median(pooled_end_error_pct("quad-legs-minjerk", range(4), draws=2000, scale=True))
+    assert with_scale > 1.1 * plain

@@ -16,10 +16,12 @@ with that covariance, a reference for the checks' statistics, not a bound on eac
 :mod:`imunav.report.acceptance`, the median and 90th percentile of those draws' end error in % of
 the path, pooled over seeds, beside the checks' targets.
 
-Error model (rad, m, s): ``dp' = dv``, ``dv' = [f_w x] phi + R_wb (b_a + n_a)``,
-``phi' = -R_wb (b_g + n_g)`` in motion and ``phi' = 0`` while still, biases constant; per sample
-of step dt the velocity gets ``(sigma_a dt)^2`` and, in motion, the attitude ``(sigma_g dt)^2``
-of noise (``sigma`` per sample and axis).
+Error model (rad, m, s): ``dp' = dv``, ``dv' = [f_w x] phi + R_wb (b_a + diag(f_b) k_a + n_a)``,
+``phi' = -R_wb (b_g + diag(w_b) k_g + n_g)`` in motion and ``phi' = 0`` while still, biases and
+scale-factor errors ``k`` constant; per sample of step dt the velocity gets ``(sigma_a dt)^2`` and,
+in motion, the attitude ``(sigma_g dt)^2`` of noise (``sigma`` per sample and axis). The
+scale-factor errors (prior 0 unless given: ``--scale``) are what no IMU-only estimator can learn
+from a yaw: the heading error they leave (``k_g`` x the angle turned) is unobservable.
 """
 
 from __future__ import annotations
@@ -41,6 +43,8 @@ __all__ = ["end_position_cov", "pooled_end_error_pct"]
 _EXACT_VEL_VAR_M2PS2 = 1e-12
 #: Prior variance of roll and pitch before the first rest, rad^2 (yaw is 0 by the world frame).
 _TILT_PRIOR_VAR_RAD2 = 1e-2
+#: Error states: position, velocity, attitude, gyro bias, accel bias, gyro scale, accel scale.
+_STATES = 21
 
 
 def end_position_cov(
@@ -54,6 +58,9 @@ def end_position_cov(
     *,
     accel_bias_std_mps2: ArrayLike = 0.0,
     gyro_bias_std_radps: ArrayLike = 0.0,
+    rate_b_radps: FloatArray | None = None,
+    accel_scale_std: ArrayLike = 0.0,
+    gyro_scale_std: ArrayLike = 0.0,
 ) -> FloatArray:
     """Covariance of the best end-position estimate of the linearised model (module docstring).
 
@@ -71,38 +78,58 @@ def end_position_cov(
         White-noise std per sample and axis.
     accel_bias_std_mps2, gyro_bias_std_radps : float or (3,)
         Prior std of the constant biases (0: known).
+    rate_b_radps : (n, 3) float or None
+        Body rate (true, or a reading: its Jacobian only); needed with a gyro scale prior.
+    accel_scale_std, gyro_scale_std : float or (3,)
+        Prior std of the constant scale-factor errors, a fraction (0: known).
 
     Returns
     -------
     (3, 3) float
         Position covariance at the last sample, m^2.
     """
-    var_a, var_g, prior_bg, prior_ba = (
+    var_a, var_g, prior_bg, prior_ba, prior_kg, prior_ka = (
         np.broadcast_to(np.asarray(x, dtype=np.float64) ** 2, (3,))
-        for x in (accel_noise_mps2, gyro_noise_radps, gyro_bias_std_radps, accel_bias_std_mps2)
+        for x in (
+            accel_noise_mps2,
+            gyro_noise_radps,
+            gyro_bias_std_radps,
+            accel_bias_std_mps2,
+            gyro_scale_std,
+            accel_scale_std,
+        )
     )
+    if rate_b_radps is None:
+        if np.any(prior_kg > 0.0):
+            raise ValueError("a gyro scale prior needs rate_b_radps")
+        rate_b_radps = np.zeros_like(force_b_mps2)
     force_skew_w = skew(np.einsum("nij,nj->ni", rot_wb, force_b_mps2))
-    p = np.zeros((15, 15))
+    # states: dp, dv, phi, b_g, b_a (15) and the scale-factor errors k_g, k_a (21)
+    p = np.zeros((_STATES, _STATES))
     p[6:8, 6:8] = np.eye(2) * _TILT_PRIOR_VAR_RAD2
     p[9:12, 9:12] = np.diag(prior_bg)
     p[12:15, 12:15] = np.diag(prior_ba)
+    p[15:18, 15:18] = np.diag(prior_kg)
+    p[18:21, 18:21] = np.diag(prior_ka)
     # moving at zero velocity: the velocity is known; still: the gyro reads its bias too (a known
     # bias, prior 0, gains nothing from that look: its rows of P stay 0)
-    h_still = np.zeros((6, 15))
+    h_still = np.zeros((6, _STATES))
     h_still[0:3, 3:6] = np.eye(3)
     h_still[3:6, 9:12] = np.eye(3)
     r_still = np.diag(
         np.concatenate([np.full(3, _EXACT_VEL_VAR_M2PS2), np.maximum(var_g, _EXACT_VEL_VAR_M2PS2)])
     )
     h_vel, r_vel = h_still[:3], r_still[:3, :3]
-    f = np.eye(15)
+    f = np.eye(_STATES)
     for k in range(1, t_s.size):
         dt = float(t_s[k] - t_s[k - 1])
         f[0:3, 3:6] = np.eye(3) * dt
         f[3:6, 6:9] = force_skew_w[k] * dt
         f[3:6, 12:15] = rot_wb[k] * dt
+        f[3:6, 18:21] = rot_wb[k] * force_b_mps2[k] * dt  # R diag(f_b)
         # while still the attitude is held: the gyro's reading (bias + noise) is not integrated
         f[6:9, 9:12] = 0.0 if still[k] else -rot_wb[k] * dt
+        f[6:9, 15:18] = 0.0 if still[k] else -rot_wb[k] * rate_b_radps[k] * dt  # R diag(w_b)
         p = f @ p @ f.T
         p[3:6, 3:6] += np.diag(var_a) * dt**2
         if not still[k]:
@@ -115,8 +142,9 @@ def end_position_cov(
     return np.asarray(p[0:3, 0:3])
 
 
-def _case_cov(log: ImuLog, truth: GroundTruth, errors: SensorErrors) -> FloatArray:
-    """The bound for one simulated case (truth at the log's samples, noise levels of ``errors``)."""
+def _case_cov(log: ImuLog, truth: GroundTruth, errors: SensorErrors, scale: bool = False) -> FloatArray:
+    """The bound for one simulated case (truth at the log's samples, noise levels of ``errors``;
+    ``scale``: its scale-factor priors too)."""
     if truth.quat_wxyz is None or truth.vel_w_mps is None or truth.t_s.size != log.t_s.size:
         raise ValueError("the bound needs the simulator's attitude and velocity at every sample")
     rot_wb = euler_to_matrix(quat_wxyz_to_euler(truth.quat_wxyz))
@@ -132,14 +160,20 @@ def _case_cov(log: ImuLog, truth: GroundTruth, errors: SensorErrors) -> FloatArr
         errors.gyro.noise_std,
         accel_bias_std_mps2=errors.accel.bias_sigma,
         gyro_bias_std_radps=errors.gyro.bias_sigma,
+        rate_b_radps=log.gyro_b_radps,
+        accel_scale_std=errors.accel.scale_sigma if scale else 0.0,
+        gyro_scale_std=errors.gyro.scale_sigma if scale else 0.0,
     )
 
 
-def pooled_end_error_pct(name: str, seeds: Sequence[int], draws: int = 4000) -> FloatArray:
+def pooled_end_error_pct(
+    name: str, seeds: Sequence[int], draws: int = 4000, scale: bool = False
+) -> FloatArray:
     """End errors, % of path, of the bound for check ``name``: ``draws`` Gaussian draws per seed.
 
     The logs are the checks' own (:func:`imunav.report.acceptance.simulate_case`) with white noise
-    only; the bound's filter knows the MEMS bias priors (constant biases, zero in these logs).
+    only; the bound's filter knows the MEMS bias priors (constant biases, zero in these logs) and,
+    with ``scale``, the MEMS scale-factor priors (0.2 %).
     """
     from imunav.report.acceptance import get_check, noise_only_errors, simulate_case
 
@@ -148,7 +182,7 @@ def pooled_end_error_pct(name: str, seeds: Sequence[int], draws: int = 4000) -> 
     out = []
     for seed in seeds:
         log, truth = simulate_case(get_check(name), seed, noise_only_errors())
-        cov = _case_cov(log, truth, mems)
+        cov = _case_cov(log, truth, mems, scale)
         e = rng.multivariate_normal(np.zeros(3), cov, size=draws)
         out.append(np.linalg.norm(e, axis=1) / path_length_m(truth.pos_w_m) * 100.0)
     return np.concatenate(out)
@@ -161,16 +195,17 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m imunav.report.bound", description=__doc__.split("\n")[0])
     parser.add_argument("seeds", type=int, nargs="?", default=20)
     parser.add_argument("--checks", default="quad-minjerk,quad-yaw-translate,quad-legs-minjerk")
+    parser.add_argument("--scale", action="store_true", help="also the floor with MEMS scale-factor priors")
     args = parser.parse_args(argv)
-    print("| check | target median (p90) | floor median (p90) |\n|---|---|---|")
+    extra = (" with 0.2 % scale factors |", "---|") if args.scale else ("", "")
+    print(f"| check | target median (p90) | floor median (p90) |{extra[0]}\n|---|---|---|{extra[1]}")
     for name in args.checks.split(","):
-        e = pooled_end_error_pct(name, range(args.seeds))
+        cols = [pooled_end_error_pct(name, range(args.seeds))]
+        if args.scale:
+            cols.append(pooled_end_error_pct(name, range(args.seeds), scale=True))
         chk = get_check(name)
-        print(
-            f"| {name} | {chk.target:g} ({chk.p90_target:g}) | "
-            f"{np.median(e):.3g} ({np.percentile(e, 90):.3g}) |",
-            flush=True,
-        )
+        text = " | ".join(f"{np.median(e):.3g} ({np.percentile(e, 90):.3g})" for e in cols)
+        print(f"| {name} | {chk.target:g} ({chk.p90_target:g}) | {text} |", flush=True)
     return 0
 
 
