@@ -48,6 +48,7 @@ def main() -> None:
         ("no rest-gravity update", {"rest_gravity": False}, {}),
         ("all three as the quadrotor's (the preset before)", quad, {}),
         ("no stillness test", {"still_test": False}, {}),
+        ("turn-in-place updates on (`turn_rest`, the quadrotor's)", {"turn_rest": True}, {}),
         ("zero-velocity std 0.005 m/s (0.01)", {"zupt_std_mps": 0.005}, {}),
         ("zero-velocity std 0.02 m/s", {"zupt_std_mps": 0.02}, {}),
         ("covariance epoch 0.025 s (0.05)", {"cov_period_s": 0.025}, {}),

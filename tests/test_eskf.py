@@ -45,7 +45,8 @@ def _calib(rng: np.random.Generator) -> Calibration:
 
 
 def _random_log(seed: int, n: int, motion: float, p_switch: float) -> tuple:
-    """Random readings (motion scales rates and accelerations; 0: a noisy rest) and a Markov rest mask."""
+    """Random readings (motion scales rates and accelerations; 0: a noisy rest) and Markov rest codes
+    (0 moving, 1 still, 2 turning in place)."""
     rng = np.random.default_rng(seed)
     calib = _calib(rng)
     dt = 1.0 / rng.choice([100.0, 200.0, 400.0])
@@ -53,11 +54,11 @@ def _random_log(seed: int, n: int, motion: float, p_switch: float) -> tuple:
     rot0 = Rotation.from_euler("ZYX", calib.euler0_rad[::-1])
     gyro = calib.gyro_bias_b_radps + rng.normal(0, 1e-3 + motion, (n, 3))
     accel = rot0.inv().apply([0.0, 0.0, G]) + rng.normal(0, 0.01 + 2.0 * motion, (n, 3))
-    rest = np.empty(n, dtype=bool)
-    state = bool(rng.integers(2))
+    rest = np.empty(n, dtype=np.int8)
+    state = int(rng.integers(3))
     for k in range(n):
         if rng.uniform() < p_switch:
-            state = not state
+            state = int(rng.integers(3))
         rest[k] = state
     return calib, t, gyro, accel, rest
 
@@ -86,6 +87,7 @@ _DRAG = DragModel(
     gyro_scale_std=st.sampled_from([0.0, 0.01]),
     flight=st.sampled_from(["off", "drag", "vertical", "drag+vertical"]),
     ground_switch_s=st.sampled_from([0.02, 0.1]),
+    as_bool=st.booleans(),
 )
 def test_kernel_matches_numpy_oracle(
     seed: int,
@@ -101,8 +103,11 @@ def test_kernel_matches_numpy_oracle(
     gyro_scale_std: float,
     flight: str,
     ground_switch_s: float,
+    as_bool: bool,
 ) -> None:
     calib, t, gyro, accel, rest = _random_log(seed, n, motion, p_switch)
+    if as_bool:  # a bool mask (the API before the turn codes): True is CAND_STILL
+        rest = rest > 0
     s = EskfSettings(
         still_test=still_test,
         gyro_scale_std=gyro_scale_std,
@@ -132,7 +137,12 @@ def test_kernel_matches_numpy_oracle(
     np.testing.assert_allclose(out.state.cov[C_P], ref["P"][-1], rtol=1e-8, atol=1e-15)
     c = out.state.counters()
     got = [c[k] for k in ("rest_accepted", "rest_rejected", "rest_forced", "aux_rejected")]
-    got += [c["motion_gravity_accepted"], c["motion_gravity_rejected"], c["still_rejected"]]
+    got += [
+        c["motion_gravity_accepted"],
+        c["motion_gravity_rejected"],
+        c["still_rejected"],
+        c["turn_accepted"],
+    ]
     np.testing.assert_array_equal(got, ref["counts"])
     keys = ("takeoffs", "landings", "drag_accepted", "drag_rejected", "vertical_prior_updates")
     np.testing.assert_array_equal([c[k] for k in keys], ref["flight"])

@@ -34,6 +34,7 @@ import numpy as np
 from imunav._types import BoolArray, FloatArray
 from imunav.bias import bias_knots, correct_accel_bias
 from imunav.calibrate import calibrate
+from imunav.candidates import detector_windows, rest_candidates
 from imunav.errors import ImuNavWarning
 from imunav.gaps import end_at_gap
 from imunav.kalman import accel_params, gyro_params, initial_accel_state, initial_gyro_state
@@ -52,14 +53,11 @@ from imunav.navbuffer import (
 from imunav.navloop import causal_kernel, offline_kernel
 from imunav.plausibility import plausibility_warnings
 from imunav.records import Calibration, ImuLog, Trajectory, hand_over
-from imunav.runs import centre_mask_kernel, onset_mask_kernel, run_bounds, run_tilts
+from imunav.runs import run_bounds, run_tilts
 from imunav.settings import NavSettings
 from imunav.stationary import (
-    detect_kernel,
     detector_params,
     detector_state,
-    detector_token,
-    min_run_samples,
     steps_from_median,
     window_samples,
 )
@@ -333,29 +331,6 @@ def _unaided(
     return unaided, pos_std
 
 
-def detector_windows(t_s: FloatArray, s: NavSettings, cal_hi: int, causal: bool) -> tuple[int, int]:
-    """Detector window and shortest rest run, samples: from the log's median step (offline) or the
-    static period's (causal: known when calibration ends, as in the Navigator)."""
-    if causal:
-        dt = float(np.median(np.diff(t_s[: max(cal_hi, 2)])))
-        return max(2, round(s.stationary.window_s / dt)), max(1, round(s.stationary.min_stationary_s / dt))
-    return window_samples(t_s, s.stationary.window_s), min_run_samples(t_s, s.stationary)
-
-
-def rest_candidates(log: ImuLog, calib: Calibration, s: NavSettings, cal_hi: int, causal: bool) -> BoolArray:
-    """Pass A, the detector's rest mask (paper Alg. 1): centred offline, trailing + onset rule causally."""
-    w, min_len = detector_windows(log.t_s, s, cal_hi, causal)
-    raw = np.empty(log.t_s.size, dtype=np.bool_)
-    dp, ds = detector_params(calib, s.stationary, w), detector_state(w)
-    detect_kernel(detector_token(s.stationary), log.gyro_b_radps, log.accel_b_mps2, dp, ds, raw)
-    out = np.empty(log.t_s.size, dtype=np.bool_)
-    if causal:
-        onset_mask_kernel(raw, min_len, cal_hi, out)
-    else:
-        centre_mask_kernel(raw, w, min_len, cal_hi, out)
-    return out
-
-
 def _eskf(
     log: ImuLog, calib: Calibration, m: Method, s: NavSettings, cal_hi: int, causal: bool, intermediates: bool
 ) -> Trajectory:
@@ -363,6 +338,7 @@ def _eskf(
 
     ``intermediates``: the body rate and world acceleration less the filter's bias estimates
     (rate - bg; rot_wb (f - ba) - g), as the paper filters give theirs."""
+    from imunav.candidates import rest_codes
     from imunav.frames import specific_force_to_world_accel
     from imunav.kalman.eskf import (
         EskfOutput,
@@ -372,10 +348,11 @@ def _eskf(
         rest_and_aided,
         settings_from_calibration,
     )
-    from imunav.kalman.eskf_kernels import REST_ACCEPTED, REST_FORCED, REST_REJECTED
+    from imunav.kalman.eskf_kernels import CAND_TURN, REST_ACCEPTED, REST_FORCED, REST_REJECTED, REST_TURN
 
     es = s.eskf if s.eskf_noise == "given" else settings_from_calibration(calib, s.eskf)
-    candidates = rest_candidates(log, calib, s, cal_hi, causal)
+    turning = rest_candidates(log, calib, s, cal_hi, causal, turn=True) if es.turn_rest else None
+    candidates = rest_codes(rest_candidates(log, calib, s, cal_hi, causal), turning)
     args = (log.t_s, log.gyro_b_radps, log.accel_b_mps2, candidates, calib, es)
     res = eskf_filter(*args) if causal else eskf_smooth(*args)
     es_g = gravity_of(calib, es)
@@ -383,6 +360,8 @@ def _eskf(
     accepted, aided = rest_and_aided(flags)
     counts = {
         "candidates": int(np.count_nonzero(candidates)),
+        "turn_candidates": int(np.count_nonzero(candidates == CAND_TURN)),
+        "turn_accepted": int(np.count_nonzero(flags == REST_TURN)),
         "accepted": int(np.count_nonzero(flags == REST_ACCEPTED)),
         "forced": int(np.count_nonzero(flags == REST_FORCED)),
         "rejected": int(np.count_nonzero(flags == REST_REJECTED)),
@@ -390,24 +369,25 @@ def _eskf(
     state = res.state if isinstance(res, EskfOutput) else res.filtered.state
     # in the air with drag aiding, the solution is aided as at rest: the filter's std says how well
     unaided, _budget = _unaided(log.t_s, aided, calib, s)
+    # the filter's and smoother's outputs are fresh arrays nothing else holds: no copies
     return Trajectory(
         t_s=log.t_s,
-        pos_w_m=res.pos_w_m,
-        vel_w_mps=res.vel_w_mps,
-        euler_rad=res.euler_rad,
-        stationary=accepted,
+        pos_w_m=hand_over(res.pos_w_m),
+        vel_w_mps=hand_over(res.vel_w_mps),
+        euler_rad=hand_over(res.euler_rad),
+        stationary=hand_over(accepted),
         method=m.name,
-        gyro_bias_b_radps=res.gyro_bias_b_radps,
+        gyro_bias_b_radps=hand_over(res.gyro_bias_b_radps),
         compensated_rate_b_radps=log.gyro_b_radps - res.gyro_bias_b_radps if intermediates else None,
         compensated_accel_w_mps2=(
             specific_force_to_world_accel(res.euler_rad, log.accel_b_mps2 - res.accel_bias_b_mps2, es_g)
             if intermediates
             else None
         ),
-        pos_std_m=res.pos_std_m,
-        vel_std_mps=res.vel_std_mps,
-        unaided_s=unaided,
-        valid=s.validity.valid(unaided),
+        pos_std_m=hand_over(res.pos_std_m),
+        vel_std_mps=hand_over(res.vel_std_mps),
+        unaided_s=hand_over(unaided),
+        valid=hand_over(s.validity.valid(unaided)),
         calibration=calib,
         meta={
             **log.meta,

@@ -25,6 +25,10 @@ Chosen on the x-io Gait-Tracking walks (``../shared/data``), the only foot-mount
 loop closure 0.145 m / 0.498 m (short / long walk; ``kf-zvc`` with the same detector 0.93 m /
 0.86 m; the authors' own method 0.082 m / 0.421 m). The one-at-a-time sensitivity of these and
 of the detector's settings is in docs/paper.md ("Foot-mounted walks").
+
+No turn-in-place updates (``turn_rest=False``): those go through the velocity gate this preset
+switches off as unable to judge a stance after a swing, and one turn sample would cost a whole
+stance block its zero-rate update. (On: 0.145 m / 0.478 m.)
 """
 
 from __future__ import annotations
@@ -43,7 +47,9 @@ from imunav.stationary import StationarySettings
 from imunav.zvc import ZvcSettings
 
 #: The error-state filter at a stance (see the module docstring for each choice).
-FOOT_ESKF = EskfSettings(rest_force_after_s=0.0, zero_rate_floor_radps=0.05, gravity_floor_mps2=0.5)
+FOOT_ESKF = EskfSettings(
+    rest_force_after_s=0.0, zero_rate_floor_radps=0.05, gravity_floor_mps2=0.5, turn_rest=False
+)
 
 PRESETS: dict[str, NavSettings] = {
     "quad": NavSettings(),

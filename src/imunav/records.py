@@ -263,7 +263,9 @@ class Trajectory:
     euler_rad : (n, 3)
         (roll, pitch, yaw), rad, with ``rot_wb = Rz(yaw) @ Ry(pitch) @ Rx(roll)``.
     stationary : (n,) bool
-        True where the stationary detector (paper Alg. 1) found the body at rest.
+        True where the body was found at rest: by the stationary detector (paper Alg. 1) for
+        the paper's methods; for ``eskf``, where its rest update was applied (accepted or forced;
+        not a turn in place, which is aided but not at rest).
     method : str
         Name of the method that made it (``raw``, ``lpf``, ``kf``, ``kf-zvc``, ...).
     gyro_bias_b_radps : (n, 3), optional

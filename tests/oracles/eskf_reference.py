@@ -52,7 +52,17 @@ class ReferenceEskf:
     hold: np.ndarray | None = None
     counts: dict[str, int] = field(
         default_factory=lambda: dict.fromkeys(
-            ("accepted", "rejected", "forced", "aux_rejected", "grav_ok", "grav_no", "still_rejected"), 0
+            (
+                "accepted",
+                "rejected",
+                "forced",
+                "aux_rejected",
+                "grav_ok",
+                "grav_no",
+                "still_rejected",
+                "turn_accepted",
+            ),
+            0,
         )
     )
     # flight phase and drag aiding (imunav.kalman.eskf_aiding)
@@ -91,7 +101,7 @@ class ReferenceEskf:
         )
 
     # --- prediction
-    def predict(self, t: float, gyro: np.ndarray, accel: np.ndarray, cand: bool) -> bool:
+    def predict(self, t: float, gyro: np.ndarray, accel: np.ndarray, cand: int) -> bool:
         if self.t_prev is None:
             self.block.append((0.0, gyro, accel, cand, self.v.copy()))
             self.t_prev = t
@@ -248,33 +258,48 @@ class ReferenceEskf:
         gate_rest, gate_aux, gate_motion = self.gates
         n = len(self.block)
         n_rest = sum(1 for b in self.block if b[3])
+        n_turn = sum(1 for b in self.block if b[3] == 2)  # a turn in place: zero velocity, not still
+        turn = n_turn > 0
         block_t = sum(b[0] for b in self.block)
         g_mean = np.mean([b[1] for b in self.block], axis=0)
         f_mean = np.mean([b[2] for b in self.block], axis=0)
         status = 0
+        motion_gravity = n > 0 and n_rest == n_turn  # no still candidate in the block
         if n > 0 and n_rest == n and block_t > 0:
             r_rate = s.gyro_noise_radps_per_sqrt_hz**2 / block_t + s.zero_rate_floor_radps**2
             r_grav = s.accel_noise_mps2_per_sqrt_hz**2 / block_t + s.gravity_floor_mps2**2
+            r_zupt = s.zupt_std_mps**2
+            if turn:  # velocity |w| r and centripetal |w|^2 r of an IMU off the turn's axis
+                w2 = float(np.sum((g_mean - self.bg) ** 2))
+                r_zupt += w2 * s.turn_lever_arm_m**2
+                r_grav += w2 * w2 * s.turn_lever_arm_m**2
             still = True
             if s.still_test:  # NIS of the zero-rate and gravity updates, not applied (gate -1)
-                nis_rate = self.update(self._h(9), g_mean - self.bg, r_rate, -1.0, False)[1]
+                nis_rate = 0.0 if turn else self.update(self._h(9), g_mean - self.bg, r_rate, -1.0, False)[1]
                 nis_grav = self.gravity_update(f_mean, r_grav + s.still_floor_mps2**2, -1.0, False)[1]
                 still = nis_rate <= gate_rest and nis_grav <= gate_rest
-            force = still and self.rejected_s >= s.rest_force_after_s
+            force = still and not turn and self.rejected_s >= s.rest_force_after_s
             if still:
-                ok, nis = self.update(self._h(3), -self.v, s.zupt_std_mps**2, gate_rest, force)
+                ok, nis = self.update(self._h(3), -self.v, r_zupt, gate_rest, force)
             else:
                 ok, nis = False, np.inf
                 self.counts["still_rejected"] += 1
             if ok:
-                status = 3 if nis > gate_rest else 1
-                self.counts["forced" if status == 3 else "accepted"] += 1
+                motion_gravity = False
+                status = 6 if turn else (3 if nis > gate_rest else 1)
+                self.counts["turn_accepted" if turn else ("forced" if status == 3 else "accepted")] += 1
                 self.rejected_s = 0.0
-                if s.zero_rate and not self.update(self._h(9), g_mean - self.bg, r_rate, gate_aux, force)[0]:
+                if (
+                    s.zero_rate
+                    and not turn
+                    and not self.update(self._h(9), g_mean - self.bg, r_rate, gate_aux, force)[0]
+                ):
                     self.counts["aux_rejected"] += 1
                 if s.rest_gravity and not self.gravity_update(f_mean, r_grav, gate_aux, force)[0]:
                     self.counts["aux_rejected"] += 1
-                if s.position_hold:
+                if turn:
+                    self.hold = None
+                elif s.position_hold:
                     if self.hold is not None:
                         ok2 = self.update(
                             self._h(0), self.hold - self.p, s.position_hold_std_m**2, gate_aux, force
@@ -286,16 +311,16 @@ class ReferenceEskf:
             else:
                 status = 2
                 self.counts["rejected"] += 1
-                self.rejected_s = self.rejected_s + block_t if still else 0.0
+                self.rejected_s = self.rejected_s + block_t if still and not turn else 0.0
                 self.hold = None
         else:
             self.rejected_s = 0.0
             self.hold = None
-            near_g = abs(np.linalg.norm(f_mean) - self.gravity) <= s.accel_rejection_mps2
-            drag_air = s.drag is not None and self.airborne
-            if n_rest == 0 and s.motion_gravity and near_g and not drag_air:
-                ok = self.gravity_update(f_mean, s.gravity_motion_std_mps2**2, gate_motion, False)[0]
-                self.counts["grav_ok" if ok else "grav_no"] += 1
+        near_g = n > 0 and abs(np.linalg.norm(f_mean) - self.gravity) <= s.accel_rejection_mps2
+        drag_air = s.drag is not None and self.airborne
+        if motion_gravity and s.motion_gravity and near_g and not drag_air:
+            ok = self.gravity_update(f_mean, s.gravity_motion_std_mps2**2, gate_motion, False)[0]
+            self.counts["grav_ok" if ok else "grav_no"] += 1
         if n > 0:
             v_mean = np.mean([b[4] for b in self.block], axis=0)
             self.flight_aiding(status in (1, 3), g_mean, f_mean, v_mean, block_t)
@@ -328,9 +353,10 @@ def eskf_reference(
         "P": np.empty((n, 15, 15)),
     }
     for k in range(n):
-        cand = bool(rest_candidate[k])
+        code = int(rest_candidate[k])  # 0 none, 1 still, 2 turning in place (bool: 0 / 1)
+        cand = code != 0
         status = ref.status
-        if ref.predict(t_s[k], gyro_b[k], accel_b[k], cand):
+        if ref.predict(t_s[k], gyro_b[k], accel_b[k], code):
             ref.propagate()
             status = ref.epoch()
         no_flag = 5 if settings.drag is not None and ref.airborne and ref.drag_rejected_s == 0.0 else 0
@@ -345,7 +371,7 @@ def eskf_reference(
         out["P"][k] = ref.P
     out["counts"] = np.array(
         [ref.counts[k] for k in ("accepted", "rejected", "forced", "aux_rejected", "grav_ok", "grav_no")]
-        + [ref.counts["still_rejected"]]
+        + [ref.counts["still_rejected"], ref.counts["turn_accepted"]]
     )
     out["flight"] = np.array(list(ref.flight.values()))
     return out

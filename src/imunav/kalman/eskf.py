@@ -18,6 +18,10 @@ the quantile of chi2 with 3 degrees of freedom at the given probability; 0.999 -
   = bias), gravity direction (block-mean specific force = rot_wb^T g + ba: roll, pitch and,
   once the body has yawed or tilted, the horizontal accelerometer bias) and optional position
   hold. The rest updates use block means over the covariance period.
+* at a turn in place (a block with a CAND_TURN sample, :mod:`imunav.candidates`: the body yaws
+  at zero velocity, as at a yaw at hover): the same without the zero-rate look (the rate is the
+  yaw, not the bias) and never forced. The zero velocity while the body turns is what makes the
+  horizontal accelerometer bias observable before the next rest.
 * in motion (optional): gravity direction with acceleration rejection: only when
   | |f| - g | <= ``accel_rejection_mps2`` and the innovation passes its own gate.
 """
@@ -34,6 +38,8 @@ from imunav.kalman.eskf_batch import eskf_kernel, eskf_rts_apply, eskf_rts_backw
 from imunav.kalman.eskf_kernels import (
     C_P,
     C_PHI,
+    CAND_NONE,
+    CAND_TURN,
     COV_LAYERS,
     ERR_SIZE,
     FLIGHT_DRAG,
@@ -51,10 +57,12 @@ from imunav.kalman.eskf_kernels import (
     N_REST_REJECTED,
     N_STILL_REJECTED,
     N_TAKEOFFS,
+    N_TURN_ACCEPTED,
     N_VERT_UPDATES,
     NOM_SIZE,
     REST_ACCEPTED,
     REST_FORCED,
+    REST_TURN,
     X_ATT,
     X_BA,
     X_BG,
@@ -68,6 +76,9 @@ from imunav.kalman.eskf_settings import (
     settings_from_kalibr,
 )
 from imunav.records import BoolArray, Calibration, FloatArray
+
+#: Rest candidates per sample: a bool mask (True: CAND_STILL) or CAND_* codes (int8).
+RestCodes = BoolArray | NDArray[np.int8]
 
 __all__ = [
     "EskfOutput",
@@ -107,6 +118,7 @@ class EskfState(NamedTuple):
             "rest_rejected": N_REST_REJECTED,
             "rest_forced": N_REST_FORCED,
             "still_rejected": N_STILL_REJECTED,
+            "turn_accepted": N_TURN_ACCEPTED,
             "aux_rejected": N_AUX_REJECTED,
             "motion_gravity_accepted": N_GRAV_ACCEPTED,
             "motion_gravity_rejected": N_GRAV_REJECTED,
@@ -172,10 +184,11 @@ class EskfOutput(NamedTuple):
 
 
 def rest_and_aided(rest_flag: np.ndarray[Any, np.dtype[np.int8]]) -> tuple[BoolArray, BoolArray]:
-    """From ``rest_flag``: (rest updates applied: accepted or forced; aided: those and the samples
-    in the air with drag aiding), the stationary flag and the validity clock's resets."""
+    """From ``rest_flag``: (rest updates applied: accepted or forced; aided: those, the accepted
+    turns in place and the samples in the air with drag aiding), the stationary flag and the
+    validity clock's resets."""
     rest = (rest_flag == REST_ACCEPTED) | (rest_flag == REST_FORCED)
-    return rest, rest | (rest_flag == FLIGHT_DRAG)
+    return rest, rest | (rest_flag == REST_TURN) | (rest_flag == FLIGHT_DRAG)
 
 
 def _store_capacity(t_s: FloatArray, period_s: float) -> int:
@@ -193,7 +206,7 @@ def _run(
     t_s: FloatArray,
     gyro_b: FloatArray,
     accel_b: FloatArray,
-    rest_candidate: BoolArray,
+    rest_candidate: RestCodes,
     params: FloatArray,
     state: EskfState,
     capacity: int,
@@ -204,6 +217,15 @@ def _run(
             raise ValueError(f"expected {name} of shape ({n}, 3), got {arr.shape}")
     if rest_candidate.shape != (n,):
         raise ValueError(f"expected rest_candidate of shape ({n},), got {rest_candidate.shape}")
+    if not (rest_candidate.dtype == np.bool_ or np.issubdtype(rest_candidate.dtype, np.integer)):
+        raise ValueError(f"rest_candidate must be a bool mask or integer codes, got {rest_candidate.dtype}")
+    if (
+        n
+        and rest_candidate.dtype != np.bool_
+        and (rest_candidate.min() < CAND_NONE or rest_candidate.max() > CAND_TURN)
+    ):
+        raise ValueError("rest_candidate holds codes other than CAND_NONE, CAND_STILL, CAND_TURN")
+    codes = np.ascontiguousarray(rest_candidate, dtype=np.int8)  # a bool mask: CAND_STILL where True
     pos, vel, euler, bg, ba, pos_std, vel_std = (np.empty((n, 3)) for _ in range(7))
     flag = np.empty(n, dtype=np.int8)
     store_k = np.zeros(capacity, dtype=np.int64)
@@ -213,7 +235,7 @@ def _run(
         np.ascontiguousarray(t_s, dtype=np.float64),
         np.ascontiguousarray(gyro_b, dtype=np.float64),
         np.ascontiguousarray(accel_b, dtype=np.float64),
-        np.ascontiguousarray(rest_candidate, dtype=np.bool_),
+        codes,
         params,
         state.nom,
         state.cov,
@@ -239,14 +261,17 @@ def eskf_filter(
     t_s: FloatArray,
     gyro_b: FloatArray,
     accel_b: FloatArray,
-    rest_candidate: BoolArray,
+    rest_candidate: RestCodes,
     calib: Calibration,
     settings: EskfSettings = DEFAULT_SETTINGS,
     *,
     state: EskfState | None = None,
     params: FloatArray | None = None,
 ) -> EskfOutput:
-    """Run the causal filter over raw readings (n, 3) with a rest-candidate mask (n,).
+    """Run the causal filter over raw readings (n, 3) with rest candidates (n,).
+
+    ``rest_candidate``: a bool mask (True: at rest) or the codes CAND_NONE / CAND_STILL /
+    CAND_TURN of :mod:`imunav.kalman.eskf_kernels` (a turn in place: zero velocity, not still).
 
     ``state`` (from a previous call's ``output.state``) continues a log chunk by chunk with the
     same numbers as one call; it is not modified (a copy is advanced). ``params``: the settings'
@@ -281,7 +306,7 @@ def eskf_smooth(
     t_s: FloatArray,
     gyro_b: FloatArray,
     accel_b: FloatArray,
-    rest_candidate: BoolArray,
+    rest_candidate: RestCodes,
     calib: Calibration,
     settings: EskfSettings = DEFAULT_SETTINGS,
 ) -> EskfSmoothed:

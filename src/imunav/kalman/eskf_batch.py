@@ -19,6 +19,7 @@ from imunav.kalman.eskf_aiding import eskf_flight_aiding
 from imunav.kalman.eskf_kernels import (
     C_P,
     C_PHI,
+    CAND_TURN,
     ERR_SIZE,
     FLIGHT_DRAG,
     N_AIRBORNE,
@@ -30,6 +31,7 @@ from imunav.kalman.eskf_kernels import (
     N_BLOCK_N,
     N_BLOCK_REST_N,
     N_BLOCK_T,
+    N_BLOCK_TURN_N,
     N_BLOCK_VEL,
     N_DRAG_REJECTED_S,
     N_EPOCHS,
@@ -48,6 +50,7 @@ from imunav.kalman.eskf_kernels import (
     N_SAMPLES,
     N_STARTED,
     N_STILL_REJECTED,
+    N_TURN_ACCEPTED,
     N_VEL,
     P_ACCEL_PSD,
     P_ACCEL_REJECT,
@@ -61,6 +64,7 @@ from imunav.kalman.eskf_kernels import (
     P_GYRO_PSD,
     P_HOLD_VAR,
     P_STILL_FLOOR_VAR,
+    P_TURN_ARM,
     P_USE_DRAG,
     P_USE_HOLD,
     P_USE_MOTION_GRAVITY,
@@ -74,6 +78,7 @@ from imunav.kalman.eskf_kernels import (
     REST_NONE,
     REST_PENDING,
     REST_REJECTED,
+    REST_TURN,
     X_ATT,
     X_BA,
     X_BG,
@@ -106,9 +111,14 @@ def eskf_epoch_updates(
     enabled, position hold follow, each gated by the auxiliary gate. Rejected: counted; a
     candidate run rejected continuously for ``rest_force_after_s`` is then accepted ungated
     (forced: the velocity gate only; a block that fails the stillness test is never forced), as
-    PX4 EKF2 resets after a fusion timeout. A block with no candidate sample may
-    use gravity aiding in motion when | |f| - g | is within the acceleration rejection limit and
-    the innovation passes the motion gate. Returns the REST_* code of the block; resets the block.
+    PX4 EKF2 resets after a fusion timeout. A candidate block with a turn-in-place sample
+    (CAND_TURN: the body yaws, its velocity is zero) is tested on gravity alone, gets the
+    zero-velocity and gravity updates (no zero-rate, no position hold), their variances widened
+    for an IMU up to ``turn_lever_arm_m`` off the axis; it is never forced, and when accepted its code
+    is REST_TURN (aided, but not at rest: neither stationary nor a landing). A block with no still
+    candidate (none, or only turn samples and not accepted) may use gravity aiding in motion when
+    | |f| - g | is within the acceleration rejection limit and the innovation passes the motion
+    gate. Returns the REST_* code of the block; resets the block.
     """
     n = nom[N_BLOCK_N]
     n_rest = nom[N_BLOCK_REST_N]
@@ -118,30 +128,48 @@ def eskf_epoch_updates(
     inv_n = 1.0 / n if n > 0.0 else 0.0
     mgx, mgy, mgz = nom[N_BLOCK_GYRO] * inv_n, nom[N_BLOCK_GYRO + 1] * inv_n, nom[N_BLOCK_GYRO + 2] * inv_n
     mfx, mfy, mfz = nom[N_BLOCK_ACCEL] * inv_n, nom[N_BLOCK_ACCEL + 1] * inv_n, nom[N_BLOCK_ACCEL + 2] * inv_n
+    n_turn = nom[N_BLOCK_TURN_N]
+    turn = n_turn > 0.0  # turning in place: the rate is not the bias
+    # a block with no still candidate may use gravity aiding in motion (a turn in place that is
+    # not accepted too: before the turn detector it was such a block)
+    motion_gravity = n > 0.0 and n_rest == n_turn
     if n > 0.0 and n_rest == n and block_t > 0.0:
         r_rate = params[P_GYRO_PSD] / block_t + params[P_ZERO_RATE_FLOOR_VAR]
         r_grav = params[P_ACCEL_PSD] / block_t + params[P_GRAV_FLOOR_VAR]
+        r_zupt = params[P_ZUPT_VAR]
+        if turn:  # the IMU off the turn's axis moves at |w| r and feels |w|^2 r
+            wx, wy, wz = mgx - nom[N_BG], mgy - nom[N_BG + 1], mgz - nom[N_BG + 2]
+            w2 = wx * wx + wy * wy + wz * wz
+            arm = params[P_TURN_ARM]
+            r_zupt += w2 * arm * arm
+            r_grav += w2 * w2 * arm * arm
         still = True
         if params[P_USE_STILL_TEST] > 0.0:
             # the body is still only if its rate is the bias and its specific force is gravity
             # seen through the current attitude: a steady tilted acceleration (|f| = g, no jerk)
             # fails the second test. Gate -1: NIS only, nothing applied.
-            _ok, nis_rate = eskf_update_state(nom, cov, X_BG, N_BG, mgx, mgy, mgz, r_rate, -1.0, False)
+            nis_rate = 0.0
+            if not turn:
+                _ok, nis_rate = eskf_update_state(nom, cov, X_BG, N_BG, mgx, mgy, mgz, r_rate, -1.0, False)
             _ok, nis_grav = eskf_update_gravity(
                 nom, cov, mfx, mfy, mfz, g, r_grav + params[P_STILL_FLOOR_VAR], -1.0, False
             )
             still = nis_rate <= params[P_GATE_REST] and nis_grav <= params[P_GATE_REST]
         # forcing overrules the velocity gate (the filter underestimated its drift; the other rest
-        # updates of a forced block are forced too), never a candidate that is not still
-        force = still and nom[N_REJECTED_S] >= params[P_FORCE_AFTER_S]
+        # updates of a forced block are forced too), never a candidate that is not still, nor a turn
+        force = still and not turn and nom[N_REJECTED_S] >= params[P_FORCE_AFTER_S]
         if still:
-            ok, nis = eskf_update_zero_velocity(nom, cov, params[P_ZUPT_VAR], params[P_GATE_REST], force)
+            ok, nis = eskf_update_zero_velocity(nom, cov, r_zupt, params[P_GATE_REST], force)
         else:
             ok, nis = False, math.inf
             nom[N_STILL_REJECTED] += 1.0
         nom[N_LAST_NIS] = nis
         if ok:
-            if nis > params[P_GATE_REST]:
+            motion_gravity = False
+            if turn:  # (never forced)
+                status = REST_TURN
+                nom[N_TURN_ACCEPTED] += 1.0
+            elif nis > params[P_GATE_REST]:
                 status = REST_FORCED
                 nom[N_REST_FORCED] += 1.0
             else:
@@ -149,7 +177,7 @@ def eskf_epoch_updates(
                 nom[N_REST_ACCEPTED] += 1.0
             nom[N_REJECTED_S] = 0.0
             gate = params[P_GATE_AUX]
-            if params[P_USE_ZERO_RATE] > 0.0:
+            if params[P_USE_ZERO_RATE] > 0.0 and not turn:
                 ok2, _nis = eskf_update_state(nom, cov, X_BG, N_BG, mgx, mgy, mgz, r_rate, gate, force)
                 if not ok2:
                     nom[N_AUX_REJECTED] += 1.0
@@ -157,7 +185,9 @@ def eskf_epoch_updates(
                 ok2, _nis = eskf_update_gravity(nom, cov, mfx, mfy, mfz, g, r_grav, gate, force)
                 if not ok2:
                     nom[N_AUX_REJECTED] += 1.0
-            if params[P_USE_HOLD] > 0.0:
+            if turn:  # off its axis the IMU circles: no position hold, and a turn ends one
+                nom[N_HOLD_ACTIVE] = 0.0
+            elif params[P_USE_HOLD] > 0.0:
                 if nom[N_HOLD_ACTIVE] > 0.0:
                     ok2, _nis = eskf_update_state(
                         nom,
@@ -182,23 +212,23 @@ def eskf_epoch_updates(
             nom[N_REST_REJECTED] += 1.0
             # the forcing timer counts still blocks the velocity gate refused; one that is not
             # still interrupts the run (else a steady acceleration would arm it)
-            nom[N_REJECTED_S] = nom[N_REJECTED_S] + block_t if still else 0.0
+            nom[N_REJECTED_S] = nom[N_REJECTED_S] + block_t if still and not turn else 0.0
             nom[N_HOLD_ACTIVE] = 0.0
     else:
         nom[N_REJECTED_S] = 0.0
         nom[N_HOLD_ACTIVE] = 0.0
-        # in the air with drag aiding, the horizontal specific force is drag, not a tilt of gravity
-        drag_air = params[P_USE_DRAG] > 0.0 and nom[N_AIRBORNE] > 0.0
-        if n_rest == 0.0 and n > 0.0 and params[P_USE_MOTION_GRAVITY] > 0.0 and not drag_air:
-            fnorm = math.sqrt(mfx * mfx + mfy * mfy + mfz * mfz)
-            if abs(fnorm - g) <= params[P_ACCEL_REJECT]:
-                ok, _nis = eskf_update_gravity(
-                    nom, cov, mfx, mfy, mfz, g, params[P_GRAV_MOTION_VAR], params[P_GATE_MOTION], False
-                )
-                if ok:
-                    nom[N_GRAV_ACCEPTED] += 1.0
-                else:
-                    nom[N_GRAV_REJECTED] += 1.0
+    # in the air with drag aiding, the horizontal specific force is drag, not a tilt of gravity
+    drag_air = params[P_USE_DRAG] > 0.0 and nom[N_AIRBORNE] > 0.0
+    if motion_gravity and params[P_USE_MOTION_GRAVITY] > 0.0 and not drag_air:
+        fnorm = math.sqrt(mfx * mfx + mfy * mfy + mfz * mfz)
+        if abs(fnorm - g) <= params[P_ACCEL_REJECT]:
+            ok, _nis = eskf_update_gravity(
+                nom, cov, mfx, mfy, mfz, g, params[P_GRAV_MOTION_VAR], params[P_GATE_MOTION], False
+            )
+            if ok:
+                nom[N_GRAV_ACCEPTED] += 1.0
+            else:
+                nom[N_GRAV_REJECTED] += 1.0
     if n > 0.0:
         mvx, mvy, mvz = nom[N_BLOCK_VEL] * inv_n, nom[N_BLOCK_VEL + 1] * inv_n, nom[N_BLOCK_VEL + 2] * inv_n
         rest_applied = status in (REST_ACCEPTED, REST_FORCED)
@@ -208,6 +238,7 @@ def eskf_epoch_updates(
     nom[N_REST_STATUS] = float(status)
     nom[N_BLOCK_N] = 0.0
     nom[N_BLOCK_REST_N] = 0.0
+    nom[N_BLOCK_TURN_N] = 0.0
     nom[N_BLOCK_T] = 0.0
     for i in range(3):
         nom[N_BLOCK_GYRO + i] = 0.0
@@ -236,7 +267,7 @@ def eskf_kernel(
     t_s: NDArray[np.float64],
     gyro_b: NDArray[np.float64],
     accel_b: NDArray[np.float64],
-    rest_candidate: NDArray[np.bool_],
+    rest_candidate: NDArray[np.int8],
     params: NDArray[np.float64],
     nom: NDArray[np.float64],
     cov: NDArray[np.float64],
@@ -256,11 +287,13 @@ def eskf_kernel(
 ) -> None:
     """Run the filter over samples (raw readings), updating ``nom`` / ``cov`` in place.
 
+    ``rest_candidate[k]``: CAND_NONE, CAND_STILL or CAND_TURN (eskf_kernels).
     Per sample k the outputs hold the state after sample k (and after the epoch's updates when
     k closes a covariance epoch). ``pos_std_out`` / ``vel_std_out`` are the per-axis sqrt of the
     diagonal of P at the last epoch. ``rest_flag_out[k]``: 0 not a candidate; for a candidate,
-    the decision of the last rest block of its run (1 accepted, 2 rejected, 3 forced) or 4 while
-    none has been made yet; 5 not a candidate, in the air, its last drag update accepted. The
+    the decision of the last rest block of its run (1 accepted, 2 rejected, 3 forced, 6 a turn in
+    place accepted) or 4 while none has been made yet; 5 not a candidate, in the air, its last
+    drag update accepted. The
     ``store_*`` arrays (length 0: not stored) receive, per epoch e
     (e = 0 the initial state), the sample index, Phi since the previous epoch, P before and after
     the updates and the total injected correction (15,) — what the RTS smoother needs.
@@ -269,8 +302,14 @@ def eskf_kernel(
     capacity = store_k.shape[0]
     p0 = np.empty(16)  # nominal (pos, vel, quat, bg, ba) before an epoch's updates
     drag = params[P_USE_DRAG] > 0.0
+    std = np.empty(6)  # sqrt of P's position and velocity diagonal: it changes at epochs only
+    for i in range(6):
+        std[i] = math.sqrt(max(cov[C_P, X_POS + i, X_POS + i], 0.0))
     for k in range(n):
-        cand = bool(rest_candidate[k])
+        code = rest_candidate[k]
+        cand = code != 0
+        if code == CAND_TURN:
+            nom[N_BLOCK_TURN_N] += 1.0
         first = nom[N_STARTED] == 0.0
         due = eskf_predict(
             nom,
@@ -309,6 +348,8 @@ def eskf_kernel(
                 for i in range(16):
                     p0[i] = nom[N_POS + i]
             status = eskf_epoch_updates(nom, cov, params)
+            for i in range(6):
+                std[i] = math.sqrt(max(cov[C_P, X_POS + i, X_POS + i], 0.0))
             if store:
                 store_k[e] = int(nom[N_SAMPLES]) - 1
                 for i in range(ERR_SIZE):
@@ -338,8 +379,8 @@ def eskf_kernel(
             vel_out[k, i] = nom[N_VEL + i]
             gyro_bias_out[k, i] = nom[N_BG + i]
             accel_bias_out[k, i] = nom[N_BA + i]
-            pos_std_out[k, i] = math.sqrt(max(cov[C_P, X_POS + i, X_POS + i], 0.0))
-            vel_std_out[k, i] = math.sqrt(max(cov[C_P, X_VEL + i, X_VEL + i], 0.0))
+            pos_std_out[k, i] = std[i]
+            vel_std_out[k, i] = std[3 + i]
 
 
 @kernel

@@ -57,13 +57,17 @@ N_AUX_REJECTED = 40  # zero-rate / rest-gravity / position-hold updates rejected
 N_LAST_NIS = 41  # NIS of the last zero-velocity candidate
 N_SAMPLES = 42  # samples processed (global index of the next sample)
 N_QSUM = 43  # (15,) accumulated diagonal noise since the last epoch
-N_STILL_REJECTED = 58  # rest candidates whose rate or specific force contradicts rest
+N_STILL_REJECTED = (
+    58  # rest candidates whose rate or specific force (a turn: specific force) contradicts rest
+)
 N_BLOCK_VEL = 59  # (3) sum of the nominal velocity over the block (drag aiding)
 N_PREV_RATE = 62  # (3) the previous block's mean bias-corrected rate (angular acceleration)
 N_AIRBORNE, N_MOTION_S, N_REST_RUN_S = 65, 66, 67  # flight phase: in the air; continuous times, s
 N_TAKEOFFS, N_LANDINGS = 68, 69
 N_DRAG_ACCEPTED, N_DRAG_REJECTED, N_DRAG_REJECTED_S, N_VERT_UPDATES = 70, 71, 72, 73
-NOM_SIZE = 74
+N_BLOCK_TURN_N = 74  # samples of the block that are turn-in-place candidates (CAND_TURN)
+N_TURN_ACCEPTED = 75  # accepted zero-velocity updates of turn-in-place blocks
+NOM_SIZE = 76
 
 # --- covariance layers
 C_P, C_PHI, C_H, C_PHT, C_W = 0, 1, 2, 3, 4
@@ -88,11 +92,18 @@ P_DRAG_ARM = 35  # (3) lever arm of the IMU from the CoM, IMU frame, m
 P_DRAG_VAR, P_GATE_DRAG = 38, 39  # drag measurement variance (m/s^2)^2; chi-square, 2 dof
 P_VERT_VAR = 40  # vertical-speed prior variance in flight, (m/s)^2 (0: off)
 P_GROUND_SWITCH_S = 41  # continuous motion that means take-off / accepted rest that means landing, s
-PARAM_SIZE = 42
+P_TURN_ARM = 42  # largest distance of the IMU from a turn-in-place axis, m (velocity |w| r)
+PARAM_SIZE = 43
+
+# --- rest candidate codes (the filter's input per sample)
+#: not a candidate; at rest (still: zero velocity, rate = bias, specific force = gravity); turning
+#: in place about the vertical (zero velocity and gravity only: a yaw at hover or on the ground)
+CAND_NONE, CAND_STILL, CAND_TURN = 0, 1, 2
 
 # --- rest flags per sample
 REST_NONE, REST_ACCEPTED, REST_REJECTED, REST_FORCED, REST_PENDING = 0, 1, 2, 3, 4
 FLIGHT_DRAG = 5  # not a rest candidate; in the air with drag aiding
+REST_TURN = 6  # a turn in place whose zero-velocity update was accepted (aided, not stationary)
 
 
 @kernel(inline="always")
@@ -164,7 +175,8 @@ def eskf_predict(
     """One IMU sample: nominal integration, Phi / Q accumulation, block sums; in place.
 
     ``(gx, gy, gz)`` raw gyro, rad/s, ``(ax, ay, az)`` raw specific force, m/s^2 (body), the
-    average over (t_prev, t]. ``candidate``: the caller's rest detector says "at rest" here.
+    average over (t_prev, t]. ``candidate``: the caller's detector says "at rest" or "turning in
+    place" here (any CAND_* code but CAND_NONE).
     The first sample of a fresh state only initialises the time. Returns True when a covariance
     epoch is due (then call :func:`eskf_propagate_covariance` and :func:`eskf_epoch_updates`).
     """

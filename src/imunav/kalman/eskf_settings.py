@@ -36,6 +36,7 @@ from imunav.kalman.eskf_kernels import (
     P_GYRO_SCALE_VAR,
     P_HOLD_VAR,
     P_STILL_FLOOR_VAR,
+    P_TURN_ARM,
     P_USE_DRAG,
     P_USE_HOLD,
     P_USE_MOTION_GRAVITY,
@@ -81,6 +82,16 @@ class EskfSettings:
     still_test : bool, still_floor_mps2 : float
         Test a candidate's rate and specific force against the state first (False: the velocity
         gate alone decides); the floor is added in quadrature to that test's specific-force noise.
+    turn_rest : bool
+        Also a zero-velocity (and gravity, not zero-rate) update while the body turns in place
+        about the vertical, as at a yaw at hover (:mod:`imunav.candidates`): the pipeline then
+        runs the turn detector. (The filter honours CAND_TURN codes it is given either way.)
+    turn_lever_arm_m : float
+        Largest distance of the IMU from a turn's axis: a turn block's zero-velocity variance
+        gets (|w| r)^2 and its gravity variance (|w|^2 r)^2 (the IMU's velocity and centripetal
+        acceleration on that arm), w the block's bias-corrected rate. 0.02 m: a multirotor's IMU
+        near its centre (EuRoC's, fitted with the drag model: 2-3 cm off the yaw axis). On the
+        simulated checks (no lever arm) 0.05 m costs legs-minjerk 0.457 -> 0.500 % of path.
     drag : DragModel or None
         Rotor-drag aiding in flight (:mod:`imunav.kalman.eskf_aiding`); None: off.
     drag_gate_probability : float
@@ -132,6 +143,8 @@ class EskfSettings:
     accel_rejection_mps2: float = 0.1
     gravity_mps2: float | None = None
     still_test: bool = True
+    turn_rest: bool = True
+    turn_lever_arm_m: float = 0.02
     still_floor_mps2: float = 0.0
     gyro_scale_std: float = 0.0
     gyro_bias_std_radps: float | None = None
@@ -161,6 +174,7 @@ class EskfSettings:
             "accel_rejection_mps2",
             "still_floor_mps2",
             "gyro_scale_std",
+            "turn_lever_arm_m",
         ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
@@ -272,6 +286,7 @@ def params_array(settings: EskfSettings, gravity_mps2: float) -> FloatArray:
     p[P_GYRO_SCALE_VAR] = settings.gyro_scale_std**2
     p[P_GATE_DRAG] = float(chi2.ppf(settings.drag_gate_probability, 2))
     p[P_GROUND_SWITCH_S] = settings.ground_switch_s
+    p[P_TURN_ARM] = settings.turn_lever_arm_m
     if settings.vertical_prior_mps is not None:
         p[P_VERT_VAR] = settings.vertical_prior_mps**2
     drag = settings.drag
