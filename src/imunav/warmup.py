@@ -54,10 +54,15 @@ def warm_up() -> float:
         navigate(log, name, skog, causal=True)
     _say("the streaming navigator")
     for name in ("kf-zvc", "eskf"):
-        nav = Navigator(name)
-        nav.update_many(log.t_s[:300], log.gyro_b_radps[:300], log.accel_b_mps2[:300])
-        for k in range(300, 320):
-            nav.update(float(log.t_s[k]), np.asarray(log.gyro_b_radps[k]), np.asarray(log.accel_b_mps2[k]))
+        # the caller's read-only arrays (a log's), and fresh writable ones (a live link's): numba
+        # compiles each kind once, and a first compile inside a live stream would drop packets
+        for fresh in (False, True):
+            t, w, f = (np.array(a) if fresh else a for a in (log.t_s, log.gyro_b_radps, log.accel_b_mps2))
+            nav = Navigator(name)
+            nav.update_many(t[:300], w[:300], f[:300])
+            for k in range(300, 320):
+                row = np.array if fresh else np.asarray
+                nav.update(float(t[k]), row(w[k]), row(f[k]))
     return time.perf_counter() - t0
 
 
