@@ -28,7 +28,7 @@ of the detector's settings is in docs/paper.md ("Foot-mounted walks").
 
 No turn-in-place updates (``turn_rest=False``): those go through the velocity gate this preset
 switches off as unable to judge a stance after a swing, and one turn sample would cost a whole
-stance block its zero-rate update. (On: 0.145 m / 0.478 m.)
+stance block its zero-rate update. (On: 0.145 m / 0.475 m.)
 """
 
 from __future__ import annotations
