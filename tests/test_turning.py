@@ -160,5 +160,8 @@ def test_a_yaw_about_the_vertical_is_a_turn_whatever_the_body_tilt() -> None:
     level = np.ascontiguousarray(log.gyro_b_radps @ level_rotation(calib).T)
     detect_kernel(token, level, log.accel_b_mps2, dp, detector_state(w), ref)
     np.testing.assert_array_equal(fast, ref)
-    assert fast.any()
-    assert not fast.all()
+    assert fast[yawing].all()
+    # without the rotation the tilted body's yaw leaks into its x and y rates: not a turn
+    body = np.empty(t.size, dtype=bool)
+    detect_kernel(token, log.gyro_b_radps, log.accel_b_mps2, dp, detector_state(w), body)
+    assert body[yawing].mean() < 0.5
