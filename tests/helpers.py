@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import sys
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -10,6 +13,19 @@ from imunav.frames import STANDARD_GRAVITY_MPS2
 from imunav.records import FloatArray, ImuLog
 
 G = STANDARD_GRAVITY_MPS2
+SRC = Path(__file__).parents[1] / "src"
+
+# The `imunav` CLI in a child process, as a user at a terminal runs it. SIGINT is put back to
+# Python's KeyboardInterrupt first: a shell without job control starts background commands with
+# SIGINT ignored, and a Python started that way never sees Ctrl-C (a test run as `make test &`
+# would then wait for an interrupt that is never delivered).
+CLI_CHILD = [
+    sys.executable,
+    "-c",
+    "import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+    "from imunav.cli import main; sys.exit(main(sys.argv[1:]))",
+]
+CLI_ENV = {**os.environ, "PYTHONPATH": str(SRC)}
 
 
 def static_log(

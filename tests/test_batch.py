@@ -9,7 +9,6 @@ import os
 import shutil
 import signal
 import subprocess
-import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -20,6 +19,7 @@ pytest.importorskip("dask.distributed")
 pytest.importorskip("pymavlink")
 
 from fastlogs import rest_motion_log
+from helpers import CLI_CHILD, CLI_ENV
 from imunav import navigate, read
 from imunav.apps.batch import COLUMNS, Progress, find_inputs
 from imunav.apps.sweep import apply, parse_sets
@@ -30,7 +30,6 @@ from imunav.writers import write_euroc_imu, write_ros2_bag
 from mavlogs import float32_log, imu_packets, write_tlog
 
 ULOG = Path(__file__).parent / "data" / "sample_log_small.ulg"
-SRC = Path(__file__).parents[1] / "src"
 
 
 @pytest.fixture(scope="module")
@@ -210,9 +209,8 @@ def test_ctrl_c_leaves_a_consistent_summary(scheduler: str, tmp_path: Path) -> N
     for k in range(12):  # 15 s at 1 kHz each (~0.3 s of work): the batch is interrupted in the middle
         write_euroc_imu(rest_motion_log(15_000, 1000.0, seed=k), slow / f"s{k:02d}.csv")
     out = tmp_path / "out"
-    env = {**os.environ, "PYTHONPATH": str(SRC)}
-    cmd = [sys.executable, "-c", "import sys; from imunav.cli import main; sys.exit(main(sys.argv[1:]))"]
-    proc = subprocess.Popen([*cmd, "batch", str(slow), "-o", str(out), "--scheduler", scheduler], env=env)
+    args = ["batch", str(slow), "-o", str(out), "--scheduler", scheduler]
+    proc = subprocess.Popen([*CLI_CHILD, *args], env=CLI_ENV)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and (not (out / "summary.csv").exists() or len(_table(out)) < 1):
         time.sleep(0.05)

@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import os
 import signal
 import socket
 import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
@@ -17,14 +15,13 @@ import pytest
 pytest.importorskip("pymavlink")
 
 from fastlogs import rest_motion_log
+from helpers import CLI_CHILD, CLI_ENV
 from imunav import navigate, read
 from imunav.apps.live import LiveStats, parse_endpoint, run_live
 from imunav.cli import main
 from imunav.errors import SettingsError
 from imunav.readers.truth import read_truth
 from mavlogs import encoder, imu_packets
-
-SRC = Path(__file__).parents[1] / "src"
 
 
 def _free_port() -> int:
@@ -144,10 +141,9 @@ def test_sixty_seconds_at_200_hz_in_real_time(tmp_path: Path) -> None:
     log = rest_motion_log(12_000, 200.0, seed=7, rest_s=3.0)
     packets, _ = imu_packets(log)
     port = _free_port()
-    env = {**os.environ, "PYTHONPATH": str(SRC)}
-    cmd = [sys.executable, "-c", "import sys; from imunav.cli import main; sys.exit(main(sys.argv[1:]))"]
     args = ["live", "--mavlink", f"udpin:127.0.0.1:{port}", "-o", str(tmp_path / "live.tum")]
-    proc = subprocess.Popen([*cmd, *args], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    pipes = {"stdout": subprocess.PIPE, "stderr": subprocess.PIPE, "text": True}
+    proc = subprocess.Popen([*CLI_CHILD, *args], env=CLI_ENV, **pipes)
     assert proc.stdout is not None
     assert proc.stdout.readline().startswith("listening")
     send(port, packets, 200.0, tmp_path / "sent.tlog")
