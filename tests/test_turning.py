@@ -20,6 +20,7 @@ from imunav.kalman.eskf import eskf_filter
 from imunav.kalman.eskf_kernels import CAND_STILL, CAND_TURN
 from imunav.pipeline import navigate
 from imunav.presets import get_preset
+from imunav.records import ImuLog
 from imunav.report.acceptance import get_check, noise_only_errors, simulate_case
 from imunav.sim import simulate
 from imunav.streaming import Navigator
@@ -165,3 +166,41 @@ def test_a_yaw_about_the_vertical_is_a_turn_whatever_the_body_tilt() -> None:
     body = np.empty(t.size, dtype=bool)
     detect_kernel(token, log.gyro_b_radps, log.accel_b_mps2, dp, detector_state(w), body)
     assert body[yawing].mean() < 0.5
+
+
+def _cruise_yaw_log(seed: int, rate_hz: float = 200.0) -> tuple:
+    """Level body: 3 s rest, 2 s at 0.5 m/s^2 along world x, 4 s at a constant 1 m/s while yawing at
+    0.6 rad/s, 2 s braking at 0.5 m/s^2, 3 s rest; white noise 0.002 rad/s, 0.02 m/s^2 per sample.
+    At a constant velocity the specific force is gravity and the gyro reads a vertical rate: to an
+    IMU the cruise is a turn in place. Returns the log, the cruise mask and the true end (6, 0, 0) m."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(int(14.0 * rate_hz)) / rate_hz
+    g = 9.80665
+    yaw_rate = np.where((t >= 5.0) & (t < 9.0), 0.6, 0.0)
+    yaw = np.concatenate([[0.0], np.cumsum(yaw_rate[:-1]) / rate_hz])
+    accel_w_x = np.where((t >= 3.0) & (t < 5.0), 0.5, 0.0) - np.where((t >= 9.0) & (t < 11.0), 0.5, 0.0)
+    accel_b = np.column_stack([np.cos(yaw) * accel_w_x, -np.sin(yaw) * accel_w_x, np.full(t.size, g)])
+    gyro_b = np.column_stack([np.zeros(t.size), np.zeros(t.size), yaw_rate])
+    log = ImuLog(
+        t, gyro_b + rng.normal(0.0, 0.002, gyro_b.shape), accel_b + rng.normal(0.0, 0.02, accel_b.shape)
+    )
+    cruise = (t >= 5.5) & (t < 8.5)
+    return log, cruise, np.array([6.0, 0.0, 0.0])
+
+
+@pytest.mark.parametrize("causal", [False, True])
+def test_a_yaw_while_cruising_is_a_turn_candidate_the_velocity_gate_rejects(causal: bool) -> None:
+    """The hazard of zero-velocity updates at a turn: a yaw at constant velocity reads exactly like
+    a yaw at hover. The candidate is proposed, and the velocity gate (2 s after a rest the velocity
+    is known to ~1 cm/s) must refuse to zero 1 m/s. Tolerance: 0.1 m at the end, 5x the position
+    spread the white noise alone leaves over 11 s of motion (~2 cm)."""
+    log, cruise, end_w_m = _cruise_yaw_log(1)
+    calib = calibrate(log, settings=QUAD.static)
+    cal_hi = int(np.searchsorted(log.t_s, calib.stop_s, side="right"))
+    turn = rest_candidates(log, calib, QUAD, cal_hi, causal=False, turn=True)
+    assert turn[cruise].mean() > 0.9  # the detector cannot tell: it proposes the cruise
+    traj = navigate(log, "eskf", QUAD, causal=causal)
+    speed = np.linalg.norm(traj.vel_w_mps[cruise], axis=1)
+    assert speed.min() > 0.95, speed.min()
+    assert not traj.stationary[cruise].any()
+    assert np.linalg.norm(traj.pos_w_m[-1] - end_w_m) < 0.1, traj.pos_w_m[-1]
