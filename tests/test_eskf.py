@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import replace
 
 import numpy as np
@@ -18,6 +19,7 @@ from imunav.kalman.eskf import (
     EskfSettings,
     eskf_filter,
     eskf_smooth,
+    gravity_of,
     initial_state,
     settings_from_calibration,
     settings_from_kalibr,
@@ -121,7 +123,9 @@ def test_kernel_matches_numpy_oracle(
         vertical_prior_mps=0.3 if "vertical" in flight else None,
         ground_switch_s=ground_switch_s,
     )
-    ref = eskf_reference(t, gyro, accel, rest, initial_state(calib, s), s, calib.gravity_mps2)
+    ref = eskf_reference(
+        t, gyro, accel, rest, initial_state(calib, s), s, gravity_of(calib, s), calib.gravity_mps2
+    )
     out = eskf_filter(t, gyro, accel, rest, calib, s)
     rot = Rotation.from_euler("ZYX", out.euler_rad[:, ::-1]).as_matrix()
     # tolerance: rounding of different but equivalent operation orders over <= 250 samples
@@ -239,9 +243,34 @@ def test_roll_from_rest_final_roll_error() -> None:
     assert np.median(errs) < 0.5 * np.median(errs_level), (errs, errs_level)
 
 
+def test_standard_gravity_reads_the_bias_along_the_static_vertical() -> None:
+    """Accelerometer bias N(0, 0.04 m/s^2) per axis and white noise, nothing else; a 45 deg roll.
+    With g from the static |f| (``gravity_mps2=None``) the bias along the static vertical hides in
+    g, and after the roll the two rests disagree by b_u (1 - cos 45 deg) that the filter can only
+    share between tilt and bias. With standard gravity (the default, and the simulator's) |f| - g
+    reads b_u. Measured over 20 seeds (``acceptance --checks roll`` with these errors): median
+    0.059 deg against 0.012; the floor of this model (noise and biases known to their priors,
+    :mod:`imunav.report.bound`) is 0.008 deg. Here 6 seeds: the median at most 0.03 deg and at most
+    half the one with g from the static period."""
+    errors = imunav.SensorErrors(
+        gyro=TriadErrors(noise_std=(0.002, 0.002, 0.002)),
+        accel=TriadErrors(bias_sigma=(0.04, 0.04, 0.04), noise_std=(0.02, 0.02, 0.02)),
+        mounting_max_rad=0.0,
+    )
+    errs: dict[float | None, list[float]] = {None: [], EskfSettings().gravity_mps2: []}
+    for seed, g in itertools.product(range(6), errs):
+        log, truth, calib, s, rest = _run_sim("roll", seed, EskfSettings(gravity_mps2=g), errors=errors)
+        out = eskf_filter(log.t_s, log.gyro_b_radps, log.accel_b_mps2, rest, calib, s)
+        errs[g].append(abs(np.degrees(out.euler_rad[-1, 0] - truth.euler_rad[-1, 0])))
+    median = {g: float(np.median(e)) for g, e in errs.items()}
+    assert median[EskfSettings().gravity_mps2] < 0.03, errs
+    assert median[EskfSettings().gravity_mps2] < 0.5 * median[None], errs
+
+
 def test_roll_with_known_gravity_meets_the_target() -> None:
     # accelerometer error = bias + noise only (the paper's model); with the true gravity magnitude
-    # the bias along gravity is no longer hidden in g: 10 seeds in bench/eskf.py, median 0.015 deg
+    # (standard gravity, the default) the bias along gravity is no longer hidden in g: 10 seeds in
+    # bench/eskf.py, median 0.015 deg
     errs = []
     for seed in range(5):
         log, truth, calib, s, rest = _run_sim(
@@ -315,7 +344,7 @@ def test_rts_backward_matches_numpy() -> None:
     s = EskfSettings(cov_period_s=0.02)
     st = initial_state(calib, s)
     _out, (ks, phi, pp, pf, dx) = _run(
-        t, gyro, accel, rest, params_array(s, calib.gravity_mps2), st, _store_capacity(t, 0.02)
+        t, gyro, accel, rest, params_array(s, calib), st, _store_capacity(t, 0.02)
     )
     m = int(st.nom[N_EPOCHS]) + 1
     corr, std = np.zeros((m, 15)), np.zeros((m, 15))

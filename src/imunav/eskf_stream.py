@@ -24,7 +24,6 @@ from imunav.candidates import (
 )
 from imunav.kalman.eskf import (
     eskf_filter,
-    gravity_of,
     initial_state,
     params_array,
     rest_and_aided,
@@ -76,7 +75,7 @@ class EskfStream:
         self._run = np.zeros(1)  # the onset rules' run lengths
         self._turn_run = np.zeros(1)
         self._filter = initial_state(calib, self._eskf)
-        self._params = params_array(self._eskf, gravity_of(calib, self._eskf))
+        self._params = params_array(self._eskf, calib)
         self._vp = validity_params(calib, s.validity)
         self._vs = validity_state()
         self._validity = s.validity

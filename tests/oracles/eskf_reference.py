@@ -36,6 +36,7 @@ def quat_of(rot: Rotation) -> np.ndarray:
 class ReferenceEskf:
     settings: EskfSettings
     gravity: float
+    hover_force: float
     p: np.ndarray
     v: np.ndarray
     rot: Rotation
@@ -87,11 +88,14 @@ class ReferenceEskf:
         return self._gates  # type: ignore[return-value]
 
     @classmethod
-    def from_state(cls, state: EskfState, settings: EskfSettings, gravity: float) -> ReferenceEskf:
+    def from_state(
+        cls, state: EskfState, settings: EskfSettings, gravity: float, hover_force: float
+    ) -> ReferenceEskf:
         nom = state.nom
         return cls(
             settings,
             gravity,
+            hover_force,
             nom[N_POS : N_POS + 3].copy(),
             nom[N_VEL : N_VEL + 3].copy(),
             rot_of(nom[N_QUAT : N_QUAT + 4]),
@@ -316,7 +320,7 @@ class ReferenceEskf:
         else:
             self.rejected_s = 0.0
             self.hold = None
-        near_g = n > 0 and abs(np.linalg.norm(f_mean) - self.gravity) <= s.accel_rejection_mps2
+        near_g = n > 0 and abs(np.linalg.norm(f_mean) - self.hover_force) <= s.accel_rejection_mps2
         drag_air = s.drag is not None and self.airborne
         if motion_gravity and s.motion_gravity and near_g and not drag_air:
             ok = self.gravity_update(f_mean, s.gravity_motion_std_mps2**2, gate_motion, False)[0]
@@ -337,9 +341,11 @@ def eskf_reference(
     state: EskfState,
     settings: EskfSettings,
     gravity: float,
+    hover_force: float,
 ) -> dict[str, np.ndarray]:
-    """Per-sample pos, vel, rot matrices, biases, P diagonal, rest flags (the kernel's outputs)."""
-    ref = ReferenceEskf.from_state(state, settings, gravity)
+    """Per-sample pos, vel, rot matrices, biases, P diagonal, rest flags (the kernel's outputs);
+    ``hover_force`` the static period's |mean f| (the acceleration rejection's reference)."""
+    ref = ReferenceEskf.from_state(state, settings, gravity, hover_force)
     n = t_s.size
     out = {
         "pos": np.empty((n, 3)),

@@ -23,7 +23,7 @@ the quantile of chi2 with 3 degrees of freedom at the given probability; 0.999 -
   yaw, not the bias) and never forced. The zero velocity while the body turns is what makes the
   horizontal accelerometer bias observable before the next rest.
 * in motion (optional): gravity direction with acceleration rejection: only when
-  | |f| - g | <= ``accel_rejection_mps2`` and the innovation passes its own gate.
+  | |f| - |f_static| | <= ``accel_rejection_mps2`` and the innovation passes its own gate.
 """
 
 from __future__ import annotations
@@ -44,6 +44,7 @@ from imunav.kalman.eskf_kernels import (
     ERR_SIZE,
     FLIGHT_DRAG,
     N_AUX_REJECTED,
+    N_BA,
     N_BG,
     N_DRAG_ACCEPTED,
     N_DRAG_REJECTED,
@@ -139,9 +140,13 @@ _TINY_STD = 1e-6
 def initial_state(calib: Calibration, settings: EskfSettings) -> EskfState:
     """State before the first sample: at the origin, at rest, levelled attitude, gyro bias mu_0.
 
-    P0 (diagonal): position, velocity and yaw tiny; roll/pitch (ba_std^2 + mean(accel_var)/n) / g^2;
-    gyro bias var/n per axis (or ``gyro_bias_std_radps``^2); accelerometer bias ba_std^2. The rest
-    updates on the static segment then correlate tilt and accelerometer bias.
+    P0: position, velocity and yaw tiny; roll/pitch (ba_std^2 + mean(accel_var)/n) / g^2; gyro
+    bias var/n per axis (or ``gyro_bias_std_radps``^2); accelerometer bias ba_std^2 across the
+    static vertical u. Along u the static period read |mean f| = g_true + b_u + noise: with the
+    filter's g known to ``gravity_std_mps2`` (not None), that residual r = |mean f| - g is a
+    look at b_u, so b_u starts at k r with variance (1 - k) ba_std^2, k = ba_std^2 / (ba_std^2 +
+    gravity_std^2 + mean(accel_var)/n) (one scalar Kalman update; r = 0 when g is the static
+    period's). The rest updates on the static segment then correlate tilt and accelerometer bias.
     """
     nom = np.zeros(NOM_SIZE)
     nom[N_QUAT : N_QUAT + 4] = euler_to_quat_wxyz(calib.euler0_rad)
@@ -149,7 +154,8 @@ def initial_state(calib: Calibration, settings: EskfSettings) -> EskfState:
     cov = np.zeros((COV_LAYERS, ERR_SIZE, ERR_SIZE))
     cov[C_PHI] = np.eye(ERR_SIZE)
     g = gravity_of(calib, settings)
-    tilt_var = (settings.accel_bias_std_mps2**2 + float(np.mean(calib.accel_var_b)) / calib.n_samples) / g**2
+    mean_var = float(np.mean(calib.accel_var_b)) / calib.n_samples
+    tilt_var = (settings.accel_bias_std_mps2**2 + mean_var) / g**2
     diag = np.empty(ERR_SIZE)
     diag[X_POS : X_ATT + 3] = _TINY_STD**2  # position, velocity, yaw
     diag[X_ATT : X_ATT + 2] = tilt_var
@@ -157,8 +163,15 @@ def initial_state(calib: Calibration, settings: EskfSettings) -> EskfState:
         diag[X_BG : X_BG + 3] = np.maximum(calib.gyro_var_b / calib.n_samples, _TINY_STD**2)
     else:
         diag[X_BG : X_BG + 3] = settings.gyro_bias_std_radps**2
-    diag[X_BA : X_BA + 3] = max(settings.accel_bias_std_mps2**2, _TINY_STD**2)
+    bias_var = max(settings.accel_bias_std_mps2**2, _TINY_STD**2)
+    diag[X_BA : X_BA + 3] = bias_var
     cov[C_P] = np.diag(diag)
+    norm_mps2 = float(np.linalg.norm(calib.accel_mean_b_mps2))
+    if settings.gravity_mps2 is not None and norm_mps2 > 0.0:
+        up_b = calib.accel_mean_b_mps2 / norm_mps2
+        gain = bias_var / (bias_var + settings.gravity_std_mps2**2 + mean_var)
+        nom[N_BA : N_BA + 3] = gain * (calib.gravity_mps2 - g) * up_b
+        cov[C_P, X_BA : X_BA + 3, X_BA : X_BA + 3] -= gain * bias_var * np.outer(up_b, up_b)
     return EskfState(nom, cov)
 
 
@@ -279,7 +292,7 @@ def eskf_filter(
     """
     st = initial_state(calib, settings) if state is None else state.copy()
     if params is None:
-        params = params_array(settings, gravity_of(calib, settings))
+        params = params_array(settings, calib)
     out, _store = _run(t_s, gyro_b, accel_b, rest_candidate, params, st, 0)
     return out
 
@@ -319,7 +332,7 @@ def eskf_smooth(
     prediction just before epoch e+1, ``corr_{e+1} + dx_{e+1}``) and applied to the filtered
     nominal: p + dp, v + dv, Exp(dtheta_w) rot_wb, biases + dbias.
     """
-    params = params_array(settings, gravity_of(calib, settings))
+    params = params_array(settings, calib)
     st = initial_state(calib, settings)
     t = np.ascontiguousarray(t_s, dtype=np.float64)
     out, store = _run(

@@ -93,7 +93,8 @@ P_DRAG_VAR, P_GATE_DRAG = 38, 39  # drag measurement variance (m/s^2)^2; chi-squ
 P_VERT_VAR = 40  # vertical-speed prior variance in flight, (m/s)^2 (0: off)
 P_GROUND_SWITCH_S = 41  # continuous motion that means take-off / accepted rest that means landing, s
 P_TURN_ARM = 42  # largest distance of the IMU from a turn-in-place axis, m (velocity |w| r)
-PARAM_SIZE = 43
+P_HOVER_FORCE = 43  # |mean f| of the static period (bias along gravity included), m/s^2
+PARAM_SIZE = 44
 
 # --- rest candidate codes (the filter's input per sample)
 #: not a candidate; at rest (still: zero velocity, rate = bias, specific force = gravity); turning

@@ -13,6 +13,7 @@ from scipy.stats import chi2
 
 from imunav.drag import DragModel
 from imunav.errors import SettingsError
+from imunav.frames import STANDARD_GRAVITY_MPS2
 from imunav.kalman.eskf_kernels import (
     P_ACCEL_PSD,
     P_ACCEL_REJECT,
@@ -35,6 +36,7 @@ from imunav.kalman.eskf_kernels import (
     P_GYRO_RW_PSD,
     P_GYRO_SCALE_VAR,
     P_HOLD_VAR,
+    P_HOVER_FORCE,
     P_STILL_FLOOR_VAR,
     P_TURN_ARM,
     P_USE_DRAG,
@@ -107,7 +109,8 @@ class EskfSettings:
     gyro_scale_std : float
         Gyro scale-factor (and axis misalignment) uncertainty k: attitude noise k^2 per radian
         turned (MEMS: 0.2-1 %). Off (0) by default: on the PX4 bench log (hand-rotated) 0.005
-        brings the tilt RMSE against EKF2 from 1.19 to 0.60 deg, but the larger attitude
+        brought the tilt RMSE against EKF2 from 1.19 to 0.60 deg (with g from the static period;
+        standard gravity alone gives 1.03), but the larger attitude
         covariance after a yaw weakens the stillness test (simulated yaw-then-translate p90:
         3.1 % of path -> 43 %).
     cov_period_s : float
@@ -115,10 +118,19 @@ class EskfSettings:
     zero_rate, rest_gravity, motion_gravity : bool
         Enable the zero-rate and rest-gravity updates and gravity aiding in motion.
     accel_rejection_mps2 : float
-        Gravity aiding in motion only when | |f| - g | is at most this.
+        Gravity aiding in motion only when | |f| - |f_static| | is at most this (|f_static|: what
+        the accelerometer read at rest, bias included).
     gravity_mps2 : float or None
-        Gravity magnitude the filter uses; None: the static segment's (which hides the bias
-        along gravity in g; a known local value makes it observable once the body has tilted).
+        Gravity magnitude the filter uses: standard gravity by default (as PX4 EKF2 and Fusion
+        assume), or a known local value. The static period's |mean f| - g is then a reading of
+        the accelerometer bias along the static vertical (:func:`imunav.kalman.eskf.initial_state`),
+        which after a tilt no longer looks like a tilt. None: the static period's |mean f|, which
+        hides that bias in g for good (simulated 30-60 deg roll, MEMS: 0.097 deg final roll error
+        against 0.059 with standard gravity).
+    gravity_std_mps2 : float
+        How far the true local gravity may be from ``gravity_mps2``: 0.02 m/s^2 for standard
+        gravity (sea level spans 9.780-9.832 m/s^2, and -3 mm/s^2 per km of height); smaller for
+        a surveyed local value.
     """
 
     gyro_noise_radps_per_sqrt_hz: float = 2e-4
@@ -141,7 +153,8 @@ class EskfSettings:
     rest_gravity: bool = True
     motion_gravity: bool = True
     accel_rejection_mps2: float = 0.1
-    gravity_mps2: float | None = None
+    gravity_mps2: float | None = STANDARD_GRAVITY_MPS2
+    gravity_std_mps2: float = 0.02
     still_test: bool = True
     turn_rest: bool = True
     turn_lever_arm_m: float = 0.02
@@ -175,6 +188,7 @@ class EskfSettings:
             "still_floor_mps2",
             "gyro_scale_std",
             "turn_lever_arm_m",
+            "gravity_std_mps2",
         ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
@@ -258,11 +272,13 @@ def gravity_of(calib: Calibration, settings: EskfSettings) -> float:
     return calib.gravity_mps2 if settings.gravity_mps2 is None else settings.gravity_mps2
 
 
-def params_array(settings: EskfSettings, gravity_mps2: float) -> FloatArray:
-    """The settings as the numbers the kernels read (indices ``P_*`` of eskf_kernels)."""
+def params_array(settings: EskfSettings, calib: Calibration) -> FloatArray:
+    """The settings as the numbers the kernels read (indices ``P_*`` of eskf_kernels), with the
+    gravity of :func:`gravity_of` and the static period's |mean f| as the hover reference."""
     p = np.zeros(PARAM_SIZE)
     p[P_COV_PERIOD] = settings.cov_period_s
-    p[P_GRAVITY] = gravity_mps2
+    p[P_GRAVITY] = gravity_of(calib, settings)
+    p[P_HOVER_FORCE] = calib.gravity_mps2
     p[P_GYRO_PSD] = settings.gyro_noise_radps_per_sqrt_hz**2
     p[P_ACCEL_PSD] = settings.accel_noise_mps2_per_sqrt_hz**2
     p[P_GYRO_RW_PSD] = settings.gyro_bias_rw_radps_per_sqrt_s**2
