@@ -2,14 +2,21 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from imunav.report.bound import end_position_cov, pooled_end_error_pct
+from imunav.report.bound import end_state_cov, pooled_end_error_pct, pooled_roll_error_deg
 
 G = 9.80665
 SIGMA_A, SIGMA_G = 0.02, 0.002  # the MEMS model's white noise per sample
+
+
+def end_position_cov(*args: Any, **kwargs: Any) -> np.ndarray:
+    """The position block of the floor's end covariance, m^2."""
+    return end_state_cov(*args, **kwargs)[0:3, 0:3]
 
 
 def _log(segments: list[tuple[float, bool]], yaw_in_motion_rad: float = 0.0, rate_hz: float = 100.0) -> tuple:
@@ -117,3 +124,37 @@ def test_scale_factor_errors_raise_the_floor_only_where_the_body_turns() -> None
     plain = np.median(pooled_end_error_pct("quad-legs-minjerk", range(4), draws=2000))
     with_scale = np.median(pooled_end_error_pct("quad-legs-minjerk", range(4), draws=2000, scale=True))
     assert with_scale > 1.1 * plain
+
+
+@pytest.mark.parametrize("roll_deg", [30.0, 60.0])
+def test_roll_floor_is_the_mean_of_the_accelerometer_noise(roll_deg: float) -> None:
+    """A roll about x in place (zero velocity throughout, known biases, no gyro noise): each exact
+    zero-velocity look sees the tilt through dv_y = -g phi_x dt + n_a dt, so the n - 1 increments
+    give var(phi_x) = sigma_a^2 / (g^2 (n - 1)) whatever the roll (the rotation is known). To 2 %:
+    the tilt prior (1e-2 rad^2) adds its information, O(1e-4) of it."""
+    n = 500
+    t = np.arange(n) / 100.0
+    roll = np.radians(roll_deg) * np.clip((t - 1.0) / 2.0, 0.0, 1.0)
+    rot = Rotation.from_euler("x", roll[:, None]).as_matrix().reshape(-1, 3, 3)
+    force_b = np.einsum("nji,j->ni", rot, [0.0, 0.0, G])
+    zero_vel = np.ones(n, dtype=bool)
+    still = (t < 1.0) | (t > 3.0)
+    p = end_state_cov(t, rot, force_b, zero_vel, still, SIGMA_A, 0.0)
+    assert p[6, 6] == pytest.approx(SIGMA_A**2 / (G**2 * (n - 1)), rel=0.02)
+
+
+def test_roll_floor_is_below_the_default_method_and_scale_factors_raise_it() -> None:
+    """On the roll check's own logs (white noise only) the default method's median final roll error
+    (6 seeds) is above the floor's; the MEMS scale-factor priors raise the floor (20 seeds: median
+    0.0079 -> 0.027 deg)."""
+    from imunav import navigate
+    from imunav.report.acceptance import get_check, noise_only_errors, simulate_case
+
+    check = get_check("roll")
+    ours = [
+        check.score(navigate(log), truth)
+        for log, truth in (simulate_case(check, s, noise_only_errors()) for s in range(6))
+    ]
+    plain = np.median(pooled_roll_error_deg(range(6), draws=500))
+    assert np.median(ours) > plain
+    assert np.median(pooled_roll_error_deg(range(6), draws=500, scale=True)) > 1.5 * plain

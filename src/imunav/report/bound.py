@@ -14,7 +14,8 @@ with that covariance, a reference for the checks' statistics, not a bound on eac
 
 ``python -m imunav.report.bound 20`` prints, for the flight checks of
 :mod:`imunav.report.acceptance`, the median and 90th percentile of those draws' end error in % of
-the path, pooled over seeds, beside the checks' targets.
+the path, pooled over seeds, beside the checks' targets; for the ``roll`` check, the final roll
+error in degrees (the attitude block of the same covariance, about the body's x axis).
 
 Error model (rad, m, s): ``dp' = dv``, ``dv' = [f_w x] phi + R_wb (b_a + diag(f_b) k_a + n_a)``,
 ``phi' = -R_wb (b_g + diag(w_b) k_g + n_g)`` in motion and ``phi' = 0`` while still, biases and
@@ -37,7 +38,7 @@ from imunav.records import BoolArray, FloatArray, GroundTruth, ImuLog, path_leng
 from imunav.sim import SensorErrors
 from imunav.sim.generate import STATIONARY_KEY
 
-__all__ = ["end_position_cov", "pooled_end_error_pct"]
+__all__ = ["end_state_cov", "pooled_end_error_pct", "pooled_roll_error_deg"]
 
 #: Variance of an exact zero-velocity measurement, (m/s)^2: "known", and still invertible.
 _EXACT_VEL_VAR_M2PS2 = 1e-12
@@ -47,7 +48,7 @@ _TILT_PRIOR_VAR_RAD2 = 1e-2
 _STATES = 21
 
 
-def end_position_cov(
+def end_state_cov(
     t_s: FloatArray,
     rot_wb: FloatArray,
     force_b_mps2: FloatArray,
@@ -62,7 +63,7 @@ def end_position_cov(
     accel_scale_std: ArrayLike = 0.0,
     gyro_scale_std: ArrayLike = 0.0,
 ) -> FloatArray:
-    """Covariance of the best end-position estimate of the linearised model (module docstring).
+    """Covariance of the best estimate of the linearised model's state at the last sample.
 
     Parameters
     ----------
@@ -85,8 +86,9 @@ def end_position_cov(
 
     Returns
     -------
-    (3, 3) float
-        Position covariance at the last sample, m^2.
+    (21, 21) float
+        Covariance at the last sample: position (m), velocity, attitude (rad, world frame), gyro
+        and accelerometer biases, gyro and accelerometer scale factors.
     """
     var_a, var_g, prior_bg, prior_ba, prior_kg, prior_ka = (
         np.broadcast_to(np.asarray(x, dtype=np.float64) ** 2, (3,))
@@ -139,18 +141,18 @@ def end_position_cov(
             gain = np.linalg.solve(h @ p @ h.T + r, h @ p).T
             p = p - gain @ h @ p
             p = 0.5 * (p + p.T)
-    return np.asarray(p[0:3, 0:3])
+    return p
 
 
 def _case_cov(log: ImuLog, truth: GroundTruth, errors: SensorErrors, scale: bool = False) -> FloatArray:
-    """The bound for one simulated case (truth at the log's samples, noise levels of ``errors``;
-    ``scale``: its scale-factor priors too)."""
+    """The end-state covariance for one simulated case (truth at the log's samples, noise levels of
+    ``errors``; ``scale``: its scale-factor priors too)."""
     if truth.quat_wxyz is None or truth.vel_w_mps is None or truth.t_s.size != log.t_s.size:
         raise ValueError("the bound needs the simulator's attitude and velocity at every sample")
     rot_wb = euler_to_matrix(quat_wxyz_to_euler(truth.quat_wxyz))
     zero_vel = np.linalg.norm(truth.vel_w_mps, axis=1) == 0.0
     still = np.asarray(truth.meta[STATIONARY_KEY], dtype=bool) & zero_vel
-    return end_position_cov(
+    return end_state_cov(
         truth.t_s,
         rot_wb,
         log.accel_b_mps2,
@@ -182,30 +184,53 @@ def pooled_end_error_pct(
     out = []
     for seed in seeds:
         log, truth = simulate_case(get_check(name), seed, noise_only_errors())
-        cov = _case_cov(log, truth, mems, scale)
+        cov = _case_cov(log, truth, mems, scale)[0:3, 0:3]
         e = rng.multivariate_normal(np.zeros(3), cov, size=draws)
         out.append(np.linalg.norm(e, axis=1) / path_length_m(truth.pos_w_m) * 100.0)
     return np.concatenate(out)
 
 
+def pooled_roll_error_deg(seeds: Sequence[int], draws: int = 4000, scale: bool = False) -> FloatArray:
+    """Final roll errors, deg, of the floor on the ``roll`` check: ``draws`` Gaussian draws per seed
+    of the attitude error about the body's x axis at the end (the check's roll is about it), logs
+    and priors as :func:`pooled_end_error_pct`."""
+    from imunav.report.acceptance import get_check, noise_only_errors, simulate_case
+
+    rng = np.random.default_rng(2026)
+    mems = SensorErrors()
+    out = []
+    for seed in seeds:
+        log, truth = simulate_case(get_check("roll"), seed, noise_only_errors())
+        assert truth.quat_wxyz is not None  # the simulator always gives attitude
+        x_w = euler_to_matrix(quat_wxyz_to_euler(truth.quat_wxyz[-1:]))[0][:, 0]
+        std_rad = float(np.sqrt(x_w @ _case_cov(log, truth, mems, scale)[6:9, 6:9] @ x_w))
+        out.append(np.degrees(np.abs(rng.normal(0.0, std_rad, draws))))
+    return np.concatenate(out)
+
+
 def main(argv: list[str] | None = None) -> int:
     """``python -m imunav.report.bound [SEEDS] [--checks A,B]``: the table of the module docstring."""
-    from imunav.report.acceptance import get_check
+    from imunav.report.acceptance import ROLL_TARGET_DEG, get_check
 
     parser = argparse.ArgumentParser(prog="python -m imunav.report.bound", description=__doc__.split("\n")[0])
     parser.add_argument("seeds", type=int, nargs="?", default=20)
-    parser.add_argument("--checks", default="quad-minjerk,quad-yaw-translate,quad-legs-minjerk")
+    parser.add_argument("--checks", default="quad-minjerk,quad-yaw-translate,quad-legs-minjerk,roll")
     parser.add_argument("--scale", action="store_true", help="also the floor with MEMS scale-factor priors")
     args = parser.parse_args(argv)
     extra = (" with 0.2 % scale factors |", "---|") if args.scale else ("", "")
     print(f"| check | target median (p90) | floor median (p90) |{extra[0]}\n|---|---|---|{extra[1]}")
     for name in args.checks.split(","):
-        cols = [pooled_end_error_pct(name, range(args.seeds))]
-        if args.scale:
-            cols.append(pooled_end_error_pct(name, range(args.seeds), scale=True))
+
+        def floor(scale: bool, name: str = name) -> FloatArray:
+            if name == "roll":
+                return pooled_roll_error_deg(range(args.seeds), scale=scale)
+            return pooled_end_error_pct(name, range(args.seeds), scale=scale)
+
+        cols = [floor(False)] + ([floor(True)] if args.scale else [])
         chk = get_check(name)
         text = " | ".join(f"{np.median(e):.3g} ({np.percentile(e, 90):.3g})" for e in cols)
-        print(f"| {name} | {chk.target:g} ({chk.p90_target:g}) | {text} |", flush=True)
+        target = f"{ROLL_TARGET_DEG:g} deg" if name == "roll" else f"{chk.target:g} ({chk.p90_target:g})"
+        print(f"| {name} | {target} | {text} |", flush=True)
     return 0
 
 
