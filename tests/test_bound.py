@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from typing import Any
 
 import numpy as np
@@ -126,21 +127,28 @@ def test_scale_factor_errors_raise_the_floor_only_where_the_body_turns() -> None
     assert with_scale > 1.1 * plain
 
 
-@pytest.mark.parametrize("roll_deg", [30.0, 60.0])
-def test_roll_floor_is_the_mean_of_the_accelerometer_noise(roll_deg: float) -> None:
-    """A roll about x in place (zero velocity throughout, known biases, no gyro noise): each exact
-    zero-velocity look sees the tilt through dv_y = -g phi_x dt + n_a dt, so the n - 1 increments
-    give var(phi_x) = sigma_a^2 / (g^2 (n - 1)) whatever the roll (the rotation is known). To 2 %:
-    the tilt prior (1e-2 rad^2) adds its information, O(1e-4) of it."""
+def test_roll_floor_is_the_mean_of_the_accelerometer_noise_and_a_roll_reveals_the_bias() -> None:
+    """A roll about x in place (zero velocity throughout, no gyro noise). With known biases each
+    exact zero-velocity look sees the tilt through dv_y = -g phi_x dt + n_a dt, so the n - 1
+    increments give var(phi_x) = sigma_a^2 / (g^2 (n - 1)), whatever the roll: to 1e-4 (the tilt
+    prior's 1e-2 rad^2 adds ~1e-6 of the information; measured 8e-7). With an unknown
+    accelerometer bias (0.04 m/s^2) the level rest cannot tell bias from tilt; the roll separates
+    them, the more the larger the roll (measured 21x and 5.6x the known-bias floor at 30 and 60 deg)."""
     n = 500
     t = np.arange(n) / 100.0
-    roll = np.radians(roll_deg) * np.clip((t - 1.0) / 2.0, 0.0, 1.0)
-    rot = Rotation.from_euler("x", roll[:, None]).as_matrix().reshape(-1, 3, 3)
-    force_b = np.einsum("nji,j->ni", rot, [0.0, 0.0, G])
     zero_vel = np.ones(n, dtype=bool)
     still = (t < 1.0) | (t > 3.0)
-    p = end_state_cov(t, rot, force_b, zero_vel, still, SIGMA_A, 0.0)
-    assert p[6, 6] == pytest.approx(SIGMA_A**2 / (G**2 * (n - 1)), rel=0.02)
+    roll_var = {}
+    for roll_deg, bias_std in itertools.product((30.0, 60.0), (0.0, 0.04)):
+        roll = np.radians(roll_deg) * np.clip((t - 1.0) / 2.0, 0.0, 1.0)
+        rot = Rotation.from_euler("x", roll[:, None]).as_matrix().reshape(-1, 3, 3)
+        force_b = np.einsum("nji,j->ni", rot, [0.0, 0.0, G])
+        p = end_state_cov(t, rot, force_b, zero_vel, still, SIGMA_A, 0.0, accel_bias_std_mps2=bias_std)
+        roll_var[roll_deg, bias_std] = p[6, 6]
+    for roll_deg in (30.0, 60.0):
+        assert roll_var[roll_deg, 0.0] == pytest.approx(SIGMA_A**2 / (G**2 * (n - 1)), rel=1e-4)
+    assert roll_var[60.0, 0.04] > 2.0 * roll_var[60.0, 0.0]
+    assert roll_var[30.0, 0.04] > 2.0 * roll_var[60.0, 0.04]
 
 
 def test_roll_floor_is_below_the_default_method_and_scale_factors_raise_it() -> None:

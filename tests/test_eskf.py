@@ -15,6 +15,7 @@ import imunav
 from imunav.calibrate import calibrate
 from imunav.drag import DragModel
 from imunav.errors import SettingsError
+from imunav.frames import STANDARD_GRAVITY_MPS2
 from imunav.kalman.eskf import (
     EskfSettings,
     eskf_filter,
@@ -24,7 +25,7 @@ from imunav.kalman.eskf import (
     settings_from_calibration,
     settings_from_kalibr,
 )
-from imunav.kalman.eskf_kernels import C_P, N_QUAT
+from imunav.kalman.eskf_kernels import C_P, N_BA, N_QUAT, X_BA
 from imunav.records import Calibration
 from imunav.sim.errors import TriadErrors
 from oracles.eskf_reference import eskf_reference
@@ -267,16 +268,55 @@ def test_standard_gravity_reads_the_bias_along_the_static_vertical() -> None:
     assert median[EskfSettings().gravity_mps2] < 0.5 * median[None], errs
 
 
-def test_roll_with_known_gravity_meets_the_target() -> None:
+def test_initial_bias_along_the_static_vertical_is_one_scalar_kalman_update() -> None:
+    """A tilted static period reading |mean f| = 9.80665 + 0.03 m/s^2: the bias along its vertical
+    u starts at k r, r = 0.03, k = s_b^2 / (s_b^2 + s_g^2 + var/n); its variance along u is
+    (1 - k) s_b^2 and across u stays s_b^2 (to rounding); with g from the static period (None),
+    and for an assumed calibration (``--no-static``: 2 samples, nothing read), nothing changes."""
+    up_b = np.array([0.3, -0.2, 0.93])
+    up_b /= np.linalg.norm(up_b)
+    std_g = STANDARD_GRAVITY_MPS2
+    calib = Calibration(
+        start_s=0.0,
+        stop_s=2.0,
+        n_samples=400,
+        gyro_bias_b_radps=np.zeros(3),
+        gyro_var_b=np.full(3, 1e-6),
+        accel_mean_b_mps2=(std_g + 0.03) * up_b,
+        accel_var_b=np.full(3, 4e-4),
+        gravity_mps2=std_g + 0.03,
+        euler0_rad=np.zeros(3),
+    )
+    s = EskfSettings()
+    k = s.accel_bias_std_mps2**2 / (s.accel_bias_std_mps2**2 + s.gravity_std_mps2**2 + 4e-4 / 400)
+    st = initial_state(calib, s)
+    np.testing.assert_allclose(st.nom[N_BA : N_BA + 3], k * 0.03 * up_b, rtol=1e-12)
+    p_ba = st.cov[C_P, X_BA : X_BA + 3, X_BA : X_BA + 3]
+    across = np.cross(up_b, [1.0, 0.0, 0.0])
+    across /= np.linalg.norm(across)
+    assert up_b @ p_ba @ up_b == pytest.approx((1.0 - k) * s.accel_bias_std_mps2**2, rel=1e-12)
+    assert across @ p_ba @ across == pytest.approx(s.accel_bias_std_mps2**2, rel=1e-12)
+    assert np.all(np.linalg.eigvalsh(p_ba) > 0.0)
+    for other in (
+        initial_state(calib, EskfSettings(gravity_mps2=None)),
+        initial_state(replace(calib, n_samples=2), s),
+    ):
+        np.testing.assert_array_equal(other.nom[N_BA : N_BA + 3], 0.0)
+        np.testing.assert_array_equal(
+            other.cov[C_P, X_BA : X_BA + 3, X_BA : X_BA + 3], np.eye(3) * s.accel_bias_std_mps2**2
+        )
+
+
+def test_roll_with_the_papers_errors_meets_the_target() -> None:
     # accelerometer error = bias + noise only (the paper's model); with the true gravity magnitude
-    # (standard gravity, the default) the bias along gravity is no longer hidden in g: 10 seeds in
-    # bench/eskf.py, median 0.015 deg
+    # (standard gravity: the default, and the simulator's) the bias along gravity is no longer
+    # hidden in g: 10 seeds in bench/eskf.py, median 0.015 deg
     errs = []
     for seed in range(5):
         log, truth, calib, s, rest = _run_sim(
             "roll",
             seed,
-            EskfSettings(gravity_mps2=9.80665),
+            EskfSettings(),
             errors=imunav.SensorErrors.paper(),
             roll_deg=45.0,
         )

@@ -146,7 +146,11 @@ def initial_state(calib: Calibration, settings: EskfSettings) -> EskfState:
     filter's g known to ``gravity_std_mps2`` (not None), that residual r = |mean f| - g is a
     look at b_u, so b_u starts at k r with variance (1 - k) ba_std^2, k = ba_std^2 / (ba_std^2 +
     gravity_std^2 + mean(accel_var)/n) (one scalar Kalman update; r = 0 when g is the static
-    period's). The rest updates on the static segment then correlate tilt and accelerometer bias.
+    period's; no look for an assumed calibration, ``--no-static``). The rest updates on the
+    static segment then correlate tilt and accelerometer bias; their gravity look takes g as
+    exact, so they tighten b_u well below ``gravity_std_mps2`` and a local-gravity error stays in
+    b_u (give ``gravity_mps2`` where it is known: 9.78 m/s^2 taken as 9.80665 is ~0.1 deg of tilt
+    after a 45 deg roll). A gravity-magnitude error state would carry it honestly.
     """
     nom = np.zeros(NOM_SIZE)
     nom[N_QUAT : N_QUAT + 4] = euler_to_quat_wxyz(calib.euler0_rad)
@@ -167,11 +171,15 @@ def initial_state(calib: Calibration, settings: EskfSettings) -> EskfState:
     diag[X_BA : X_BA + 3] = bias_var
     cov[C_P] = np.diag(diag)
     norm_mps2 = float(np.linalg.norm(calib.accel_mean_b_mps2))
-    if settings.gravity_mps2 is not None and norm_mps2 > 0.0:
+    # an assumed calibration (``--no-static``, 2 samples; a measured one has >= 10) read nothing
+    if settings.gravity_mps2 is not None and norm_mps2 > 0.0 and calib.n_samples > 2:
         up_b = calib.accel_mean_b_mps2 / norm_mps2
         gain = bias_var / (bias_var + settings.gravity_std_mps2**2 + mean_var)
         nom[N_BA : N_BA + 3] = gain * (calib.gravity_mps2 - g) * up_b
-        cov[C_P, X_BA : X_BA + 3, X_BA : X_BA + 3] -= gain * bias_var * np.outer(up_b, up_b)
+        along = np.outer(up_b, up_b)
+        cov[C_P, X_BA : X_BA + 3, X_BA : X_BA + 3] = (
+            bias_var * (np.eye(3) - along) + (1.0 - gain) * bias_var * along
+        )
     return EskfState(nom, cov)
 
 

@@ -118,7 +118,7 @@ def eskf_epoch_updates(
     for an IMU up to ``turn_lever_arm_m`` off the axis; it is never forced, and when accepted its code
     is REST_TURN (aided, but not at rest: neither stationary nor a landing). A block with no still
     candidate (none, or only turn samples and not accepted) may use gravity aiding in motion when
-    | |f| - g | is within the acceleration rejection limit and the innovation passes the motion
+    | |f| - |f_static| | is within the acceleration rejection limit and the innovation passes the motion
     gate. Returns the REST_* code of the block; resets the block.
     """
     n = nom[N_BLOCK_N]
