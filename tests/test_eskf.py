@@ -26,7 +26,7 @@ from imunav.kalman.eskf import (
     settings_from_kalibr,
 )
 from imunav.kalman.eskf_kernels import C_P, N_BA, N_QUAT, X_BA
-from imunav.records import Calibration
+from imunav.records import ASSUMED_CALIBRATION_SAMPLES, Calibration
 from imunav.sim.errors import TriadErrors
 from oracles.eskf_reference import eskf_reference
 
@@ -299,7 +299,7 @@ def test_initial_bias_along_the_static_vertical_is_one_scalar_kalman_update() ->
     assert np.all(np.linalg.eigvalsh(p_ba) > 0.0)
     for other in (
         initial_state(calib, EskfSettings(gravity_mps2=None)),
-        initial_state(replace(calib, n_samples=2), s),
+        initial_state(replace(calib, n_samples=ASSUMED_CALIBRATION_SAMPLES), s),
     ):
         np.testing.assert_array_equal(other.nom[N_BA : N_BA + 3], 0.0)
         np.testing.assert_array_equal(

@@ -22,7 +22,7 @@ import numpy as np
 
 from imunav.errors import CalibrationError, SettingsError
 from imunav.frames import STANDARD_GRAVITY_MPS2, level_from_specific_force
-from imunav.records import Calibration, ImuLog
+from imunav.records import ASSUMED_CALIBRATION_SAMPLES, Calibration, ImuLog
 from imunav.stationary import StationarySettings, detect_stationary, window_samples
 
 
@@ -276,7 +276,7 @@ def assumed_calibration(
     return Calibration(
         start_s=float(t[0]),
         stop_s=float(t[1]),
-        n_samples=2,
+        n_samples=ASSUMED_CALIBRATION_SAMPLES,
         gyro_bias_b_radps=np.zeros(3),
         gyro_var_b=np.full(3, max(gyro_noise_radps_per_sqrt_hz**2 * fs, VARIANCE_FLOOR)),
         accel_mean_b_mps2=mean,

@@ -22,6 +22,7 @@ from imunav._types import BoolArray, FloatArray
 from imunav.errors import RecordError
 
 __all__ = [
+    "ASSUMED_CALIBRATION_SAMPLES",
     "BoolArray",
     "Calibration",
     "FloatArray",
@@ -180,6 +181,11 @@ class ImuLog:
     def with_meta(self, **extra: Any) -> ImuLog:
         """Return the same samples with ``extra`` merged into meta."""
         return ImuLog(self.t_s, self.gyro_b_radps, self.accel_b_mps2, {**self.meta, **extra})
+
+
+#: ``n_samples`` of a calibration that measured nothing (:func:`imunav.calibrate.assumed_calibration`,
+#: CLI ``--no-static``); a measured static period has at least 10.
+ASSUMED_CALIBRATION_SAMPLES = 2
 
 
 @dataclass(frozen=True, eq=False)

@@ -76,7 +76,7 @@ from imunav.kalman.eskf_settings import (
     settings_from_calibration,
     settings_from_kalibr,
 )
-from imunav.records import BoolArray, Calibration, FloatArray
+from imunav.records import ASSUMED_CALIBRATION_SAMPLES, BoolArray, Calibration, FloatArray
 
 #: Rest candidates per sample: a bool mask (True: CAND_STILL) or CAND_* codes (int8).
 RestCodes = BoolArray | NDArray[np.int8]
@@ -171,8 +171,8 @@ def initial_state(calib: Calibration, settings: EskfSettings) -> EskfState:
     diag[X_BA : X_BA + 3] = bias_var
     cov[C_P] = np.diag(diag)
     norm_mps2 = float(np.linalg.norm(calib.accel_mean_b_mps2))
-    # an assumed calibration (``--no-static``, 2 samples; a measured one has >= 10) read nothing
-    if settings.gravity_mps2 is not None and norm_mps2 > 0.0 and calib.n_samples > 2:
+    measured = calib.n_samples > ASSUMED_CALIBRATION_SAMPLES  # an assumed one (--no-static) read nothing
+    if settings.gravity_mps2 is not None and norm_mps2 > 0.0 and measured:
         up_b = calib.accel_mean_b_mps2 / norm_mps2
         gain = bias_var / (bias_var + settings.gravity_std_mps2**2 + mean_var)
         nom[N_BA : N_BA + 3] = gain * (calib.gravity_mps2 - g) * up_b
