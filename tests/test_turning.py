@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from helpers import feed_in_chunks
+from helpers import G, feed_in_chunks
 from imunav.calibrate import calibrate
 from imunav.candidates import (
     level_rotation,
@@ -175,11 +175,10 @@ def _cruise_yaw_log(seed: int, rate_hz: float = 200.0) -> tuple:
     IMU the cruise is a turn in place. Returns the log, the cruise mask and the true end (6, 0, 0) m."""
     rng = np.random.default_rng(seed)
     t = np.arange(int(14.0 * rate_hz)) / rate_hz
-    g = 9.80665
     yaw_rate = np.where((t >= 5.0) & (t < 9.0), 0.6, 0.0)
     yaw = np.concatenate([[0.0], np.cumsum(yaw_rate[:-1]) / rate_hz])
     accel_w_x = np.where((t >= 3.0) & (t < 5.0), 0.5, 0.0) - np.where((t >= 9.0) & (t < 11.0), 0.5, 0.0)
-    accel_b = np.column_stack([np.cos(yaw) * accel_w_x, -np.sin(yaw) * accel_w_x, np.full(t.size, g)])
+    accel_b = np.column_stack([np.cos(yaw) * accel_w_x, -np.sin(yaw) * accel_w_x, np.full(t.size, G)])
     gyro_b = np.column_stack([np.zeros(t.size), np.zeros(t.size), yaw_rate])
     log = ImuLog(
         t, gyro_b + rng.normal(0.0, 0.002, gyro_b.shape), accel_b + rng.normal(0.0, 0.02, accel_b.shape)

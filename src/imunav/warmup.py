@@ -56,12 +56,11 @@ def warm_up() -> float:
     for name in ("kf-zvc", "eskf"):
         # the caller's read-only arrays (a log's), and fresh writable ones (a live link's): numba
         # compiles each kind once, and a first compile inside a live stream would drop packets
-        for fresh in (False, True):
-            t, w, f = (np.array(a) if fresh else a for a in (log.t_s, log.gyro_b_radps, log.accel_b_mps2))
+        for row in (np.asarray, np.array):  # a view of the log's arrays; fresh copies
+            t, w, f = (row(a) for a in (log.t_s, log.gyro_b_radps, log.accel_b_mps2))
             nav = Navigator(name)
             nav.update_many(t[:300], w[:300], f[:300])
             for k in range(300, 320):
-                row = np.array if fresh else np.asarray
                 nav.update(float(t[k]), row(w[k]), row(f[k]))
     return time.perf_counter() - t0
 

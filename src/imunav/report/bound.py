@@ -28,7 +28,8 @@ from a yaw: the heading error they leave (``k_g`` x the angle turned) is unobser
 from __future__ import annotations
 
 import argparse
-from collections.abc import Sequence
+import functools
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -168,6 +169,17 @@ def _case_cov(log: ImuLog, truth: GroundTruth, errors: SensorErrors, scale: bool
     )
 
 
+def _check_covs(name: str, seeds: Sequence[int], scale: bool) -> Iterator[tuple[GroundTruth, FloatArray]]:
+    """(truth, end-state covariance) per seed of check ``name``: its own logs with white noise only,
+    the MEMS bias priors and, with ``scale``, its scale-factor priors (0.2 %)."""
+    from imunav.report.acceptance import get_check, noise_only_errors, simulate_case
+
+    mems = SensorErrors()
+    for seed in seeds:
+        log, truth = simulate_case(get_check(name), seed, noise_only_errors())
+        yield truth, _case_cov(log, truth, mems, scale)
+
+
 def pooled_end_error_pct(
     name: str, seeds: Sequence[int], draws: int = 4000, scale: bool = False
 ) -> FloatArray:
@@ -177,15 +189,10 @@ def pooled_end_error_pct(
     only; the bound's filter knows the MEMS bias priors (constant biases, zero in these logs) and,
     with ``scale``, the MEMS scale-factor priors (0.2 %).
     """
-    from imunav.report.acceptance import get_check, noise_only_errors, simulate_case
-
     rng = np.random.default_rng(2026)
-    mems = SensorErrors()
     out = []
-    for seed in seeds:
-        log, truth = simulate_case(get_check(name), seed, noise_only_errors())
-        cov = _case_cov(log, truth, mems, scale)[0:3, 0:3]
-        e = rng.multivariate_normal(np.zeros(3), cov, size=draws)
+    for truth, cov in _check_covs(name, seeds, scale):
+        e = rng.multivariate_normal(np.zeros(3), cov[0:3, 0:3], size=draws)
         out.append(np.linalg.norm(e, axis=1) / path_length_m(truth.pos_w_m) * 100.0)
     return np.concatenate(out)
 
@@ -194,16 +201,12 @@ def pooled_roll_error_deg(seeds: Sequence[int], draws: int = 4000, scale: bool =
     """Final roll errors, deg, of the floor on the ``roll`` check: ``draws`` Gaussian draws per seed
     of the attitude error about the body's x axis at the end (the check's roll is about it), logs
     and priors as :func:`pooled_end_error_pct`."""
-    from imunav.report.acceptance import get_check, noise_only_errors, simulate_case
-
     rng = np.random.default_rng(2026)
-    mems = SensorErrors()
     out = []
-    for seed in seeds:
-        log, truth = simulate_case(get_check("roll"), seed, noise_only_errors())
-        assert truth.quat_wxyz is not None  # the simulator always gives attitude
+    for truth, cov in _check_covs("roll", seeds, scale):
+        assert truth.quat_wxyz is not None  # _case_cov has checked it
         x_w = euler_to_matrix(quat_wxyz_to_euler(truth.quat_wxyz[-1:]))[0][:, 0]
-        std_rad = float(np.sqrt(x_w @ _case_cov(log, truth, mems, scale)[6:9, 6:9] @ x_w))
+        std_rad = float(np.sqrt(x_w @ cov[6:9, 6:9] @ x_w))
         out.append(np.degrees(np.abs(rng.normal(0.0, std_rad, draws))))
     return np.concatenate(out)
 
@@ -220,13 +223,8 @@ def main(argv: list[str] | None = None) -> int:
     extra = (" with 0.2 % scale factors |", "---|") if args.scale else ("", "")
     print(f"| check | target median (p90) | floor median (p90) |{extra[0]}\n|---|---|---|{extra[1]}")
     for name in args.checks.split(","):
-
-        def floor(scale: bool, name: str = name) -> FloatArray:
-            if name == "roll":
-                return pooled_roll_error_deg(range(args.seeds), scale=scale)
-            return pooled_end_error_pct(name, range(args.seeds), scale=scale)
-
-        cols = [floor(False)] + ([floor(True)] if args.scale else [])
+        pooled = pooled_roll_error_deg if name == "roll" else functools.partial(pooled_end_error_pct, name)
+        cols = [pooled(range(args.seeds), scale=scale) for scale in (False, True)[: 1 + args.scale]]
         chk = get_check(name)
         text = " | ".join(f"{np.median(e):.3g} ({np.percentile(e, 90):.3g})" for e in cols)
         target = f"{ROLL_TARGET_DEG:g} deg" if name == "roll" else f"{chk.target:g} ({chk.p90_target:g})"
