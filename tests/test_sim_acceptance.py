@@ -43,6 +43,12 @@ def test_stats_flag_bimodality_and_count_failures() -> None:
     assert st["p90"] == pytest.approx(10.0)
     assert st["bimodal"]
     assert not acc._stats([1.0, 1.2, 0.9, 1.1] * 5)["bimodal"]
+    # one catastrophic seed in 20 hides below the p90 (MEMS legs, gravity-in-motion std 0.5: 430 %)
+    st = acc._stats([0.3] * 19 + [430.0])
+    assert not st["bimodal"]
+    assert st["outlier"]
+    assert "**worst 430**" in acc._cell({**st, "met": False})
+    assert not acc._stats([1.0, 1.2, 0.9, 1.1] * 5)["outlier"]
     st = acc._stats([1.0, math.nan, 2.0])
     assert st["failures"] == 1
     assert st["median"] == 1.5

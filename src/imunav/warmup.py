@@ -40,7 +40,7 @@ def warm_up() -> float:
         write_euroc_imu(log, path)
         read(write_ros2_bag(log.slice(0, 50), Path(tmp) / "bag"))  # the sqlite3 bag kernels
         log = read(path)
-    _say("the navigation pipeline, every method offline and causal (the longest step, 1-3 min)")
+    _say("the navigation pipeline, every method offline and causal (the longest step, 3-10 min on 2 cores)")
     for name in METHODS:
         navigate(log, name)
         navigate(log, name, causal=True)

@@ -71,7 +71,15 @@ class EskfSettings:
     zero_rate_floor_radps, gravity_floor_mps2 : float
         Added (in quadrature) to the block-mean noise of the zero-rate / rest-gravity updates.
     gravity_motion_std_mps2 : float
-        Std of the gravity measurement in motion.
+        Std of the gravity measurement in motion: it must cover the acceleration that passes the
+        rejection test. A horizontal acceleration a changes |f| only by about a^2 / 2g (a
+        multirotor tilts with it), so ``accel_rejection_mps2`` = 0.1 lets a through up to
+        sqrt(2 g 0.1) = 1.4 m/s^2. 1.0 m/s^2, measured against 0.5 (the earlier default) and 1.5:
+        with 0.5 the filter took those blocks as 3 deg-accurate tilt looks, and on the simulated
+        MEMS legs check one seed ended 430 % of path off (a wrong tilt that then failed every
+        later rest's stillness test); the 600 s flight's tilt RMSE is 1.34 / 0.85 / 0.81 deg
+        (0.5 / 1.0 / 1.5), EuRoC V1_02's error at +10 s 2.13 / 1.75 / 1.80 m, but V1_01 (a slow
+        flight) at +30 s 5.3 / 12.2 / 17.8 m.
     position_hold : bool, position_hold_std_m : float
         Hold the position of a rest run (from its first accepted block) while it lasts.
     gate_probability : float
@@ -141,7 +149,7 @@ class EskfSettings:
     zupt_std_mps: float = 0.01
     zero_rate_floor_radps: float = 1e-4
     gravity_floor_mps2: float = 0.005
-    gravity_motion_std_mps2: float = 0.5
+    gravity_motion_std_mps2: float = 1.0
     position_hold: bool = False
     position_hold_std_m: float = 0.002
     gate_probability: float = 0.999

@@ -367,6 +367,7 @@ def run_acceptance(
 
 
 def _stats(scores: Sequence[float]) -> dict[str, Any]:
+    """Median, p90, max, failures (non-finite), bimodal (p90 > 5 x median), outlier (max > 5 x p90)."""
     arr = np.asarray(scores, dtype=np.float64)
     ok = arr[np.isfinite(arr)]
     if ok.size == 0:
@@ -376,6 +377,7 @@ def _stats(scores: Sequence[float]) -> dict[str, Any]:
             "max": math.nan,
             "failures": int(arr.size),
             "bimodal": False,
+            "outlier": False,
         }
     median, p90 = float(np.median(ok)), float(np.percentile(ok, 90))
     return {
@@ -384,11 +386,12 @@ def _stats(scores: Sequence[float]) -> dict[str, Any]:
         "max": float(ok.max()),
         "failures": int(arr.size - ok.size),
         "bimodal": bool(p90 > 5.0 * median and p90 > 0.0),
+        "outlier": bool(ok.max() > 5.0 * p90 and p90 > 0.0),
     }
 
 
 def summary_rows(result: dict[str, Any]) -> dict[str, dict[str, dict[str, Any]]]:
-    """Per check and method: median, p90, max, failures, bimodal (p90 > 5 x median), met."""
+    """Per check and method: median, p90, max, failures, bimodal, outlier (:func:`_stats`), met."""
     rows: dict[str, dict[str, dict[str, Any]]] = {}
     for name, entry in result["checks"].items():
         fusion = entry["scores"].get(FUSION)
@@ -410,6 +413,8 @@ def _cell(st: dict[str, Any]) -> str:
         text += f" [{st['failures']} failed]"
     if st["bimodal"]:
         text += " **bimodal**"
+    if st["outlier"]:
+        text += f" **worst {st['max']:.3g}**"
     if st["met"] is True:
         text += " ✓"
     return text

@@ -1,0 +1,45 @@
+"""Gravity aiding in motion on a body that tilts with its thrust (``eskf``).
+
+A multirotor accelerating horizontally at a tilts its thrust, so its accelerometer still reads
+|f| = sqrt(g^2 + a^2) ~ g + a^2 / 2g: the |f| rejection test (0.1 m/s^2) lets accelerations up
+to about 1.4 m/s^2 through, and each such block's specific force is off the gravity direction by
+a. The measurement's std must cover that (``EskfSettings.gravity_motion_std_mps2``, 1.0 m/s^2).
+With 0.5 m/s^2 the filter took those blocks as tilt looks accurate to 3 deg and grew confident in a
+wrong tilt; on the MEMS legs check's seed 18 that tilt then failed every later rest's stillness
+test (430 % of path).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from imunav import navigate
+from imunav.report.acceptance import CHECKS, get_check, run_check, simulate_case
+
+
+def test_no_seed_of_the_legs_check_diverges() -> None:
+    """MEMS errors, 20 seeds: every seed within the core check's 2 % target, not only the median
+    (measured: median 0.32 %, worst 0.72 %; with a 0.5 m/s^2 std seed 18 was 430 %)."""
+    scores = run_check("legs", range(20), "eskf")
+    assert scores.max() <= CHECKS["legs"].target, np.round(scores, 2)
+
+
+def test_velocity_after_each_move_is_within_the_filters_own_covariance() -> None:
+    """The causal filter's velocity error at the last moving sample of each leg (MEMS legs check,
+    20 seeds, 60 moves), normalised by its own per-axis std: a consistent filter gives a chi2(3)
+    NEES (90th percentile 6.25). Allowed: 1.5 x that, for the MEMS errors the filter does not model
+    (scale factors, misalignment, drift). Measured: p90 5.7; with the 0.5 m/s^2 std 19.9."""
+    check = get_check("legs")
+    nees = []
+    for seed in range(20):
+        log, truth = simulate_case(check, seed)
+        traj = navigate(log, "eskf", causal=True)
+        assert truth.vel_w_mps is not None
+        assert traj.vel_std_mps is not None
+        moving = np.flatnonzero(np.linalg.norm(truth.vel_w_mps, axis=1) > 0.0)
+        ends = [*moving[np.flatnonzero(np.diff(moving) > 1)], moving[-1]]
+        for k in ends:
+            err = traj.vel_w_mps[k] - truth.vel_w_mps[k]
+            nees.append(float(np.sum((err / traj.vel_std_mps[k]) ** 2)))
+    assert len(nees) == 60
+    assert np.percentile(nees, 90) <= 1.5 * 6.25, np.round(nees, 1)
