@@ -16,6 +16,7 @@ from imunav.errors import ImuNavWarning, SettingsError
 from imunav.plausibility import PlausibilitySettings, min_window_variance, plausibility_warnings
 from imunav.presets import get_preset
 from imunav.records import ImuLog, Trajectory
+from imunav.report.acceptance import get_check, simulate_case
 from imunav.settings import NavSettings
 from imunav.sim import SensorErrors
 from imunav.stationary import StationarySettings
@@ -23,7 +24,7 @@ from imunav.stationary import StationarySettings
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 
 #: Words that only plausibility messages use (the reader/gap warnings use none of them).
-MARKERS = ("gravity measured", "noisier", "frozen", "bias estimate", "bias from rest poses")
+MARKERS = ("gravity measured", "noisier", "frozen", "bias estimate", "bias from rest poses", "filter refused")
 
 
 def _plausibility(messages: object) -> list[str]:
@@ -195,6 +196,44 @@ def test_filter_accelerometer_bias_state_is_checked(translation: ImuLog) -> None
     found = plausibility_warnings(translation, replace(traj, accel_bias_w_mps2=big))
     assert len(found) == 1
     assert "final accelerometer bias estimate is 0.6" in found[0]
+
+
+# ---- check 5: a rest the filter refuses ---------------------------------------------------------
+
+
+def test_a_rest_refused_for_seconds_warns_and_the_summary_counts_the_candidates() -> None:
+    """The MEMS roll check's seed 4: after the roll the filter's tilt disagrees with the final
+    rest's specific force beyond its own covariance, so its stillness test refuses that whole
+    3 s rest (no zero-velocity update there). Nothing else in the run looks wrong."""
+    log, _truth = simulate_case(get_check("roll"), 4)
+    traj, emitted = _navigate(log, "eskf")
+    rest = traj.meta["rest_samples"]
+    assert rest["longest_refused_s"] > PlausibilitySettings().refused_rest_max_s
+    refused = [m for m in emitted if "filter refused" in m]
+    assert len(refused) == 1
+    assert refused[0].endswith(  # after the log's source name
+        f"the rest detector saw {rest['longest_refused_s']:.2f} s of rest from t = "
+        f"{rest['longest_refused_at_s']:.2f} s that the filter refused (its velocity or attitude "
+        "disagrees with a rest): a steady motion, or a rest without its zero-velocity updates, "
+        "and then the trajectory after it is suspect"
+    )
+    line = next(x for x in format_summary(run_summary(log, traj)).splitlines() if x.startswith("rest "))
+    assert f"{rest['candidates']} candidate samples (detector): {rest['accepted']} accepted" in line
+    assert f"{rest['rejected']} refused by the filter" in line
+    quiet = NavSettings(plausibility=PlausibilitySettings(refused_rest_max_s=2 * rest["longest_refused_s"]))
+    assert not [m for m in _navigate(log, "eskf", settings=quiet)[1] if "filter refused" in m]
+
+
+@pytest.mark.parametrize("name", ["quad-minjerk", "quad-yaw-translate", "quad-legs-minjerk"])
+def test_refusals_at_acceleration_peaks_do_not_warn(name: str) -> None:
+    """The simulated minimum-jerk moves (MEMS, 20 seeds): there the detector's candidates at the
+    acceleration peaks are rightly refused, for up to 1.8 s (the check's 2.5 s limit)."""
+    longest = []
+    for seed in range(20):
+        traj, emitted = _navigate(simulate_case(get_check(name), seed)[0], "eskf")
+        longest.append(traj.meta["rest_samples"]["longest_refused_s"])
+        assert not [m for m in emitted if "filter refused" in m], (seed, emitted)
+    assert max(longest) > 0.3  # there are refusals: short ones (0.58 s at most on legs-minjerk)
 
 
 # ---- settings, the summary ---------------------------------------------------------------------

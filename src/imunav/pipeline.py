@@ -53,7 +53,7 @@ from imunav.navbuffer import (
 from imunav.navloop import causal_kernel, offline_kernel
 from imunav.plausibility import plausibility_warnings
 from imunav.records import Calibration, ImuLog, Trajectory, hand_over
-from imunav.runs import run_bounds, run_tilts
+from imunav.runs import longest_run_s, run_bounds, run_tilts
 from imunav.settings import NavSettings
 from imunav.stationary import (
     detector_params,
@@ -358,7 +358,7 @@ def _eskf(
     es_g = gravity_of(calib, es)
     flags = res.rest_flag if isinstance(res, EskfOutput) else res.filtered.rest_flag
     accepted, aided = rest_and_aided(flags)
-    counts = {
+    counts: dict[str, float] = {
         "candidates": int(np.count_nonzero(candidates)),
         "turn_candidates": int(np.count_nonzero(candidates == CAND_TURN)),
         "turn_accepted": int(np.count_nonzero(flags == REST_TURN)),
@@ -366,6 +366,10 @@ def _eskf(
         "forced": int(np.count_nonzero(flags == REST_FORCED)),
         "rejected": int(np.count_nonzero(flags == REST_REJECTED)),
     }
+    # a long run the detector calls rest and the filter refuses: a rest its attitude disagrees
+    # with, or a steady motion (plausibility check 5 says so)
+    refused_s, refused_at_s = longest_run_s(log.t_s, (candidates != 0) & (flags == REST_REJECTED))
+    counts |= {"longest_refused_s": refused_s, "longest_refused_at_s": refused_at_s}
     state = res.state if isinstance(res, EskfOutput) else res.filtered.state
     # in the air with drag aiding, the solution is aided as at rest: the filter's std says how well
     unaided, _budget = _unaided(log.t_s, aided, calib, s)

@@ -11,7 +11,9 @@ message per implausible finding (``imunav.navigate`` emits each as an
 3. a frozen output: (nearly) every sample after the static period taken as at rest while the
    log shows motion (rest updates everywhere pin the solution to the start);
 4. biases beyond a MEMS-class range: the final gyro bias estimate, the final accelerometer bias
-   estimate of the filters and the accelerometer bias found from rest poses.
+   estimate of the filters and the accelerometer bias found from rest poses;
+5. a refused rest (``eskf``): a long run of the detector's rest candidates that the filter's
+   stillness or velocity test refused.
 
 The checks never change the trajectory; they cost O(n) and bounded memory (chunks).
 """
@@ -78,6 +80,12 @@ class PlausibilitySettings:
     accel_bias_max_mps2 : float
         Check 4: final accelerometer bias estimate norm above this, m/s^2 (0.5 m/s^2 = 50 mg;
         MEMS accelerometers: 10-80 mg per axis before calibration, a few mg after).
+    refused_rest_max_s : float
+        Check 5 (``eskf``): warn when the detector's rest candidates are refused by the filter
+        for longer than this in one run, s. A refusal is right at an acceleration peak (tilted
+        and steady: 1.8 s at most on the simulated minimum-jerk moves, 1.0 s on the 600 s
+        flight); a longer one is as likely a rest the filter's attitude disagrees with, whose
+        zero-velocity updates it then never makes (simulated 30-60 deg roll, seed 4: 3.0 s).
     """
 
     enabled: bool = True
@@ -99,6 +107,7 @@ class PlausibilitySettings:
     motion_share_min: float = 0.05
     gyro_bias_max_radps: float = 0.1
     accel_bias_max_mps2: float = 0.5
+    refused_rest_max_s: float = 2.5
 
     def __post_init__(self) -> None:
         positive = (
@@ -112,6 +121,7 @@ class PlausibilitySettings:
             "motion_accel_mps2",
             "gyro_bias_max_radps",
             "accel_bias_max_mps2",
+            "refused_rest_max_s",
         )
         for name in positive:
             value = getattr(self, name)
@@ -322,6 +332,18 @@ def _biases(traj: Trajectory, s: PlausibilitySettings) -> list[str]:
     return out
 
 
+def _refused_rest(traj: Trajectory, s: PlausibilitySettings) -> list[str]:
+    rest = traj.meta.get("rest_samples")
+    if not isinstance(rest, Mapping) or not rest.get("longest_refused_s", 0.0) > s.refused_rest_max_s:
+        return []
+    return [
+        f"the rest detector saw {rest['longest_refused_s']:.2f} s of rest from t = "
+        f"{rest['longest_refused_at_s']:.2f} s that the filter refused (its velocity or attitude "
+        "disagrees with a rest): a steady motion, or a rest without its zero-velocity updates, "
+        "and then the trajectory after it is suspect"
+    ]
+
+
 def plausibility_warnings(
     log: ImuLog,
     traj: Trajectory,
@@ -353,4 +375,5 @@ def plausibility_warnings(
         out += _calibration_noise(log, calib, s)
         out += _frozen(log, traj, calib, s)
     out += _biases(traj, s)
+    out += _refused_rest(traj, s)
     return out

@@ -22,7 +22,7 @@ Its method is ``eskf``, with three changes for a stance (:data:`FOOT_ESKF`):
   with the quadrotor's 0.005 m/s^2: 16.7 m / 132 m).
 
 Chosen on the x-io Gait-Tracking walks (``../shared/data``), the only foot-mounted logs here:
-loop closure 0.145 m / 0.498 m (short / long walk; ``kf-zvc`` with the same detector 0.93 m /
+loop closure 0.145 m / 0.496 m (short / long walk; ``kf-zvc`` with the same detector 0.93 m /
 0.86 m; the authors' own method 0.082 m / 0.421 m). The one-at-a-time sensitivity of these and
 of the detector's settings is in docs/paper.md ("Foot-mounted walks").
 

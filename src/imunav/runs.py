@@ -8,15 +8,18 @@ bias trend (one knot per run), the preset choice (stance lengths) and the plots 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
 from imunav._numba import kernel
-from imunav._types import BoolArray
+from imunav._types import BoolArray, FloatArray
 from imunav.frames import level_roll_pitch
 
 __all__ = [
     "centre_mask_kernel",
+    "longest_run_s",
     "onset_chunk_kernel",
     "onset_mask_kernel",
     "onset_step",
@@ -105,6 +108,16 @@ def run_bounds(mask: NDArray[np.bool_]) -> NDArray[np.int64]:
             out[i, 1] = k + 1
             i += 1
     return out
+
+
+def longest_run_s(t_s: FloatArray, mask: BoolArray) -> tuple[float, float]:
+    """(span, start time) of the longest True run of ``mask`` over times ``t_s``, s; (0, nan) if none."""
+    bounds = run_bounds(np.ascontiguousarray(mask, dtype=np.bool_))
+    if bounds.shape[0] == 0:
+        return 0.0, math.nan
+    spans = t_s[bounds[:, 1] - 1] - t_s[bounds[:, 0]]
+    i = int(np.argmax(spans))
+    return float(spans[i]), float(t_s[bounds[i, 0]])
 
 
 def stationary_runs(mask: BoolArray) -> list[tuple[int, int]]:

@@ -34,6 +34,9 @@ def run_summary(log: ImuLog, traj: Trajectory) -> dict[str, Any]:
         out["aiding"] = traj.meta["aiding"]
     if traj.meta.get("detrending"):
         out["detrending"] = dict(traj.meta["detrending"])
+    rest = traj.meta.get("rest_samples")
+    if rest:  # eskf: what became of the detector's rest candidates
+        out["rest_candidates"] = dict(rest)
     updates = traj.meta.get("eskf_updates")
     aided = ("drag_accepted", "drag_rejected", "vertical_prior_updates")
     if updates and any(updates.get(k) for k in aided):  # only when flight aiding was asked for
@@ -89,6 +92,13 @@ def format_summary(summary: dict[str, Any]) -> str:
     ]
     if "aiding" in summary:
         lines.append(f"aiding     {summary['aiding']}")
+    if "rest_candidates" in summary:
+        r = summary["rest_candidates"]
+        lines.append(
+            f"rest       {r['candidates']} candidate samples (detector): {r['accepted']} accepted, "
+            f"{r['forced']} forced, {r['rejected']} refused by the filter, {r['turn_accepted']} "
+            f"turns in place; longest refused run {r['longest_refused_s']:.2f} s"
+        )
     if "detrending" in summary:
         d = summary["detrending"]
         kept = d["kept_filtered"]
