@@ -9,7 +9,7 @@ OUT    ?= out
 
 .PHONY: setup demo test lint typecheck pytest bench eval-real accuracy reproduce lock clean
 
-# The first `make setup` takes ~1-2 min and is quiet by itself (pip --quiet, numba compiling):
+# The first `make setup` takes ~10-15 min and is quiet by itself (pip --quiet, numba compiling):
 # say what runs, so the silence does not read as a hang.
 $(STAMP): pyproject.toml constraints.txt
 	@echo "imunav: installing dependencies into $(VENV) (one-time, ~1 min)..."

@@ -11,10 +11,14 @@ test (430 % of path).
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from imunav import navigate
+from imunav.kalman.eskf import EskfSettings
 from imunav.report.acceptance import CHECKS, get_check, run_check, simulate_case
+from imunav.settings import NavSettings
 
 
 def test_no_seed_of_the_legs_check_diverges() -> None:
@@ -22,13 +26,18 @@ def test_no_seed_of_the_legs_check_diverges() -> None:
     (measured: median 0.32 %, worst 0.72 %; with a 0.5 m/s^2 std seed 18 was 430 %)."""
     scores = run_check("legs", range(20), "eskf")
     assert scores.max() <= CHECKS["legs"].target, np.round(scores, 2)
+    # the 0.5 m/s^2 std on the seed that diverged: the test tells the two apart
+    log, truth = simulate_case(get_check("legs"), 18)
+    tight = NavSettings(eskf=replace(EskfSettings(), gravity_motion_std_mps2=0.5, gyro_scale_std=0.0))
+    assert get_check("legs").score(navigate(log, "eskf", tight), truth) > 10 * CHECKS["legs"].target
 
 
 def test_velocity_after_each_move_is_within_the_filters_own_covariance() -> None:
     """The causal filter's velocity error at the last moving sample of each leg (MEMS legs check,
-    20 seeds, 60 moves), normalised by its own per-axis std: a consistent filter gives a chi2(3)
-    NEES (90th percentile 6.25). Allowed: 1.5 x that, for the MEMS errors the filter does not model
-    (scale factors, misalignment, drift). Measured: p90 5.7; with the 0.5 m/s^2 std 19.9."""
+    20 seeds, 60 moves), normalised by its own per-axis std: a consistent filter gives about a
+    chi2(3) NEES (90th percentile 6.25; about, as the axes' errors are correlated). Allowed: 1.5 x
+    that, for the MEMS errors the filter does not model (misalignment, drift). Measured: p90 4.6;
+    with the 0.5 m/s^2 std 19.9."""
     check = get_check("legs")
     nees = []
     for seed in range(20):

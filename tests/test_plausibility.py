@@ -13,6 +13,7 @@ import pytest
 import imunav
 from imunav.apps.summary import format_summary, run_summary
 from imunav.errors import ImuNavWarning, SettingsError
+from imunav.kalman.eskf import EskfSettings
 from imunav.plausibility import PlausibilitySettings, min_window_variance, plausibility_warnings
 from imunav.presets import get_preset
 from imunav.records import ImuLog, Trajectory
@@ -202,35 +203,42 @@ def test_filter_accelerometer_bias_state_is_checked(translation: ImuLog) -> None
 
 
 def test_a_rest_refused_for_seconds_warns_and_the_summary_counts_the_candidates() -> None:
-    """The MEMS roll check's seed 4: after the roll the filter's tilt disagrees with the final
+    """The MEMS roll check's seed 4 with a filter told nothing of the gyro's scale factor
+    (``gyro_scale_std=0``, the default before): after the roll its tilt disagrees with the final
     rest's specific force beyond its own covariance, so its stillness test refuses that whole
-    3 s rest (no zero-velocity update there). Nothing else in the run looks wrong."""
+    3 s rest (no zero-velocity update there). That is the only warning of the run."""
     log, _truth = simulate_case(get_check("roll"), 4)
-    traj, emitted = _navigate(log, "eskf")
+    blind = NavSettings(eskf=EskfSettings(gyro_scale_std=0.0))
+    traj, emitted = _navigate(log, "eskf", settings=blind)
     rest = traj.meta["rest_samples"]
     assert rest["longest_refused_s"] > PlausibilitySettings().refused_rest_max_s
     refused = [m for m in emitted if "filter refused" in m]
     assert len(refused) == 1
+    assert emitted == refused
     assert refused[0].endswith(  # after the log's source name
         f"the rest detector saw {rest['longest_refused_s']:.2f} s of rest from t = "
-        f"{rest['longest_refused_at_s']:.2f} s that the filter refused (its velocity or attitude "
+        f"{rest['longest_refused_start_s']:.2f} s that the filter refused (its velocity or attitude "
         "disagrees with a rest): a steady motion, or a rest without its zero-velocity updates, "
         "and then the trajectory after it is suspect"
     )
     line = next(x for x in format_summary(run_summary(log, traj)).splitlines() if x.startswith("rest "))
     assert f"{rest['candidates']} candidate samples (detector): {rest['accepted']} accepted" in line
     assert f"{rest['rejected']} refused by the filter" in line
-    quiet = NavSettings(plausibility=PlausibilitySettings(refused_rest_max_s=2 * rest["longest_refused_s"]))
+    limit = 2 * rest["longest_refused_s"]
+    quiet = replace(blind, plausibility=PlausibilitySettings(refused_rest_max_s=limit))
     assert not [m for m in _navigate(log, "eskf", settings=quiet)[1] if "filter refused" in m]
+    # the default (0.2 % scale noise, the MEMS model's) accepts that rest: no warning
+    assert not _navigate(log, "eskf")[1]
 
 
+@pytest.mark.parametrize("causal", [False, True])
 @pytest.mark.parametrize("name", ["quad-minjerk", "quad-yaw-translate", "quad-legs-minjerk"])
-def test_refusals_at_acceleration_peaks_do_not_warn(name: str) -> None:
+def test_refusals_at_acceleration_peaks_do_not_warn(name: str, causal: bool) -> None:
     """The simulated minimum-jerk moves (MEMS, 20 seeds): there the detector's candidates at the
     acceleration peaks are rightly refused, for up to 1.8 s (the check's 2.5 s limit)."""
     longest = []
     for seed in range(20):
-        traj, emitted = _navigate(simulate_case(get_check(name), seed)[0], "eskf")
+        traj, emitted = _navigate(simulate_case(get_check(name), seed)[0], "eskf", causal=causal)
         longest.append(traj.meta["rest_samples"]["longest_refused_s"])
         assert not [m for m in emitted if "filter refused" in m], (seed, emitted)
     assert max(longest) > 0.3  # there are refusals: short ones (0.58 s at most on legs-minjerk)

@@ -103,7 +103,7 @@ def test_the_chosen_preset_closes_the_embedded_walk() -> None:
     """No flags: the preset chosen from the log and its default method (eskf with the stance
     settings) close the x-io short walk within 0.15 m, the issue's no-flag target (0.145 m
     measured, deterministic on a fixed log: a regression pin with a 3 % margin). kf-zvc, the
-    preset's method before, left 0.93 m, and eskf with the quadrotor's gates and floors 67.7 m."""
+    preset's method before, left 0.93 m, and eskf with the quadrotor's gates and floors 69.4 m."""
     from imunav.apps.demo import WALK, sample_path
 
     with pytest.warns(imunav.ImuNavWarning, match="repeated row"):
@@ -118,7 +118,7 @@ def test_the_chosen_preset_closes_the_embedded_walk() -> None:
 @pytest.mark.realdata
 def test_the_foot_preset_closes_the_long_walk() -> None:
     """The x-io long walk, its 7-period gap at 53.6 s accepted (as ``--max-gap 10``: without it the
-    CLI navigates the first 53.6 s only): within 0.6 m, the issue's no-flag figure (0.498 m
+    CLI navigates the first 53.6 s only): within 0.6 m, the issue's no-flag figure (0.496 m
     measured, deterministic; kf-zvc 0.86 m). A regression pin: the margin is 17 %."""
     if not DATA.is_dir():
         pytest.skip(f"real data folder {DATA} not present (see SOURCES.md)")

@@ -141,3 +141,17 @@ def test_the_summary_says_which_segments_were_detrended() -> None:
     assert 23.0 < d["longest_kept_s"] < 23.5
     text = format_summary(run_summary(log, traj))
     assert "1 moving segment(s) detrended offline; 1 longer than 20 s (up to 23." in text
+
+
+def test_longest_run_is_the_span_of_the_longest_true_run() -> None:
+    from imunav.runs import longest_run_s
+
+    t = np.arange(10) * 0.1
+    span, start = longest_run_s(t, np.zeros(10, dtype=bool))
+    assert span == 0.0
+    assert np.isnan(start)
+    mask = np.array([1, 1, 0, 1, 1, 1, 0, 0, 1, 0], dtype=bool)
+    assert longest_run_s(t, mask) == pytest.approx((0.2, 0.3))  # samples 3-5: first to last
+    assert longest_run_s(t, np.eye(10, dtype=bool)[4]) == pytest.approx((0.0, 0.4))  # one sample
+    assert longest_run_s(t, np.ones(10, dtype=bool)) == pytest.approx((0.9, 0.0))
+    assert longest_run_s(t, np.array([1, 1, 0, 1, 1, 0, 0, 0, 0, 0], dtype=bool))[1] == 0.0  # tie: the first

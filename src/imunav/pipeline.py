@@ -348,7 +348,14 @@ def _eskf(
         rest_and_aided,
         settings_from_calibration,
     )
-    from imunav.kalman.eskf_kernels import CAND_TURN, REST_ACCEPTED, REST_FORCED, REST_REJECTED, REST_TURN
+    from imunav.kalman.eskf_kernels import (
+        CAND_STILL,
+        CAND_TURN,
+        REST_ACCEPTED,
+        REST_FORCED,
+        REST_REJECTED,
+        REST_TURN,
+    )
 
     es = s.eskf if s.eskf_noise == "given" else settings_from_calibration(calib, s.eskf)
     turning = rest_candidates(log, calib, s, cal_hi, causal, turn=True) if es.turn_rest else None
@@ -367,9 +374,9 @@ def _eskf(
         "rejected": int(np.count_nonzero(flags == REST_REJECTED)),
     }
     # a long run the detector calls rest and the filter refuses: a rest its attitude disagrees
-    # with, or a steady motion (plausibility check 5 says so)
-    refused_s, refused_at_s = longest_run_s(log.t_s, (candidates != 0) & (flags == REST_REJECTED))
-    counts |= {"longest_refused_s": refused_s, "longest_refused_at_s": refused_at_s}
+    # with, or a steady motion (plausibility check 5 says so); turns in place are not rests
+    refused_s, refused_start_s = longest_run_s(log.t_s, (candidates == CAND_STILL) & (flags == REST_REJECTED))
+    counts |= {"longest_refused_s": refused_s, "longest_refused_start_s": refused_start_s}
     state = res.state if isinstance(res, EskfOutput) else res.filtered.state
     # in the air with drag aiding, the solution is aided as at rest: the filter's std says how well
     unaided, _budget = _unaided(log.t_s, aided, calib, s)

@@ -338,7 +338,7 @@ def _refused_rest(traj: Trajectory, s: PlausibilitySettings) -> list[str]:
         return []
     return [
         f"the rest detector saw {rest['longest_refused_s']:.2f} s of rest from t = "
-        f"{rest['longest_refused_at_s']:.2f} s that the filter refused (its velocity or attitude "
+        f"{rest['longest_refused_start_s']:.2f} s that the filter refused (its velocity or attitude "
         "disagrees with a rest): a steady motion, or a rest without its zero-velocity updates, "
         "and then the trajectory after it is suspect"
     ]

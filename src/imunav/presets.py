@@ -6,20 +6,22 @@ samples at 100 Hz). ``foot`` is for a foot-mounted IMU, at rest only during each
 accelerometer bias from poses (stances are short and shaken by the impacts; on the short walk it
 estimated an implausible 0.35 m/s^2).
 
-Its method is ``eskf``, with three changes for a stance (:data:`FOOT_ESKF`):
+Its method is ``eskf``, with four changes for a stance (:data:`FOOT_ESKF`):
 
 * no velocity gate (``rest_force_after_s=0``): a detected stance is a zero-velocity update, as
   in every foot-mounted INS (and in ``kf-zvc``). The filter's velocity covariance after a swing
   (up to 11 rad/s, heel strikes) is too small to judge it: with the gate the x-io walks close
-  their loops at 10.0 m / 10.5 m. The stillness test still applies; a block that passes it is
+  their loops at 10.1 m / 12.5 m. The stillness test still applies; a block that passes it is
   forced, so its zero-rate, rest-gravity (and, if enabled, position-hold) updates skip their
   gates too, and so would rotor-drag updates with ``--drag``.
 * a zero-rate update floor of 0.05 rad/s, a quarter of the detector's 0.2 rad/s floor: a foot
   at stance rolls on its sole, so its rate is not the gyro bias at the static period's noise
   level. With the quadrotor's 1e-4 rad/s (or 0.01) the bias absorbs the stances' roll and the
-  loops end 8-26 m off; 0.2 rad/s, or no zero-rate update, gives the same as 0.05.
+  loops end 8-30 m off; 0.2 rad/s, or no zero-rate update, gives the same as 0.05.
 * a rest-gravity floor of 0.5 m/s^2 for the same reason (the impacts ring through the stance;
-  with the quadrotor's 0.005 m/s^2: 16.7 m / 132 m).
+  with the quadrotor's 0.005 m/s^2: 16.9 m / 1683 m).
+* no gyro scale-factor noise (``gyro_scale_std=0``; the quadrotor's 0.002 would add 0.2 % of
+  about a radian of swing per step as attitude noise): 0.206 m / 0.922 m with it.
 
 Chosen on the x-io Gait-Tracking walks (``../shared/data``), the only foot-mounted logs here:
 loop closure 0.145 m / 0.496 m (short / long walk; ``kf-zvc`` with the same detector 0.93 m /
@@ -28,7 +30,7 @@ of the detector's settings is in docs/paper.md ("Foot-mounted walks").
 
 No turn-in-place updates (``turn_rest=False``): those go through the velocity gate this preset
 switches off as unable to judge a stance after a swing, and one turn sample would cost a whole
-stance block its zero-rate update. (On: 0.145 m / 0.475 m.)
+stance block its zero-rate update. (On: 0.145 m / 0.476 m.)
 """
 
 from __future__ import annotations
@@ -48,7 +50,11 @@ from imunav.zvc import ZvcSettings
 
 #: The error-state filter at a stance (see the module docstring for each choice).
 FOOT_ESKF = EskfSettings(
-    rest_force_after_s=0.0, zero_rate_floor_radps=0.05, gravity_floor_mps2=0.5, turn_rest=False
+    rest_force_after_s=0.0,
+    zero_rate_floor_radps=0.05,
+    gravity_floor_mps2=0.5,
+    turn_rest=False,
+    gyro_scale_std=0.0,
 )
 
 PRESETS: dict[str, NavSettings] = {

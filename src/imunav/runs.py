@@ -111,7 +111,9 @@ def run_bounds(mask: NDArray[np.bool_]) -> NDArray[np.int64]:
 
 
 def longest_run_s(t_s: FloatArray, mask: BoolArray) -> tuple[float, float]:
-    """(span, start time) of the longest True run of ``mask`` over times ``t_s``, s; (0, nan) if none."""
+    """(span, start time) of the longest True run of ``mask`` over times ``t_s``, s; (0, nan) if none.
+
+    The span is from the run's first sample to its last (a one-sample run spans 0 s)."""
     bounds = run_bounds(np.ascontiguousarray(mask, dtype=np.bool_))
     if bounds.shape[0] == 0:
         return 0.0, math.nan

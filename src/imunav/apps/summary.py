@@ -95,9 +95,10 @@ def format_summary(summary: dict[str, Any]) -> str:
     if "rest_candidates" in summary:
         r = summary["rest_candidates"]
         lines.append(
-            f"rest       {r['candidates']} candidate samples (detector): {r['accepted']} accepted, "
-            f"{r['forced']} forced, {r['rejected']} refused by the filter, {r['turn_accepted']} "
-            f"turns in place; longest refused run {r['longest_refused_s']:.2f} s"
+            f"rest       {r.get('candidates', 0)} candidate samples (detector): {r.get('accepted', 0)} "
+            f"accepted, {r.get('forced', 0)} forced, {r.get('rejected', 0)} refused by the filter, "
+            f"{r.get('turn_accepted', 0)} turns in place; longest refused rest "
+            f"{r.get('longest_refused_s', 0.0):.2f} s"
         )
     if "detrending" in summary:
         d = summary["detrending"]

@@ -224,7 +224,8 @@ def eskf_epoch_updates(
         # acceleration rejection against what the accelerometer read at rest, |g + b_u|: with a
         # known g the bias along the vertical is a state, but a fixed reference keeps a wandering
         # estimate of it from moving the window (simulated 600 s flight, tilt RMSE median
-        # 1.34 deg this way, 2.40 against |f - b_a| and g, 1.59 against |f| and g)
+        # 1.34 deg this way, 2.40 against |f - b_a| and g, 1.59 against |f| and g, measured with
+        # the gravity-in-motion std of 0.5 m/s^2 of then)
         fnorm = math.sqrt(mfx * mfx + mfy * mfy + mfz * mfz)
         if abs(fnorm - params[P_HOVER_FORCE]) <= params[P_ACCEL_REJECT]:
             ok, _nis = eskf_update_gravity(

@@ -116,11 +116,14 @@ class EskfSettings:
         it when there was no static period (CLI ``--no-static``: 0.01 rad/s, a MEMS turn-on bias).
     gyro_scale_std : float
         Gyro scale-factor (and axis misalignment) uncertainty k: attitude noise k^2 per radian
-        turned (MEMS: 0.2-1 %). Off (0) by default: on the PX4 bench log (hand-rotated) 0.005
-        brought the tilt RMSE against EKF2 from 1.19 to 0.60 deg (with g from the static period;
-        standard gravity alone gives 1.03), but the larger attitude
-        covariance after a yaw weakens the stillness test (simulated yaw-then-translate p90:
-        3.1 % of path -> 43 %).
+        turned. 0.002: the simulator's MEMS model (0.2 % per axis; datasheets give 0.2-1 %).
+        With 0 the filter takes its attitude after a 30-60 deg roll as exact to the noise level,
+        and the specific force of the next rest then fails its stillness test (MEMS roll seed
+        4: the whole 3 s final rest refused, 0.54 deg). Measured (MEMS, 20 seeds, median) 0 ->
+        0.002: roll 0.064 -> 0.059 deg (p90 0.179 -> 0.141); quad-minjerk 0.834 -> 0.781 % of
+        path, yaw-translate 0.892 -> 0.809, legs 0.321 -> 0.294; the 600 s flight's tilt RMSE
+        0.85 -> 0.96 deg; EuRoC V1_02 at +30 s 34.1 -> 28.9 m; PX4 bench tilt against EKF2 1.03 ->
+        0.75 deg. The foot preset keeps 0 (a swing turns the foot ~1 rad a step).
     cov_period_s : float
         Covariance epoch period (0: every sample); the updates run at the epochs.
     zero_rate, rest_gravity, motion_gravity : bool
@@ -167,7 +170,7 @@ class EskfSettings:
     turn_rest: bool = True
     turn_lever_arm_m: float = 0.02
     still_floor_mps2: float = 0.0
-    gyro_scale_std: float = 0.0
+    gyro_scale_std: float = 0.002
     gyro_bias_std_radps: float | None = None
     drag: DragModel | None = None
     drag_gate_probability: float = 0.999

@@ -18,8 +18,8 @@ Issue 9 adds flights the core checks did not have (:mod:`imunav.sim.flights`), e
   RMSE, deg, beside imufusion's AHRS (x-io Fusion, when installed) on the same samples.
 
 Rates are drawn from {100, 200} Hz. Seeds are reproducible. ``python -m imunav.report.acceptance N``
-prints, per method, the median and 90th percentile of every check over N seeds (a cell is flagged
-``bimodal`` when p90 > 5 x median) and writes the scores as JSON (:func:`main`).
+prints, per method, the median and p90 of every check over N seeds (flags: ``bimodal``, p90 > 5 x
+median; ``worst W``, one seed > 5 x p90, then no check mark) and writes the scores as JSON.
 """
 
 from __future__ import annotations
@@ -386,7 +386,7 @@ def _stats(scores: Sequence[float]) -> dict[str, Any]:
         "max": float(ok.max()),
         "failures": int(arr.size - ok.size),
         "bimodal": bool(p90 > 5.0 * median and p90 > 0.0),
-        "outlier": bool(ok.max() > 5.0 * p90 and p90 > 0.0),
+        "outlier": bool(ok.max() > 5.0 * p90 and ok.max() > 0.0),
     }
 
 
@@ -415,7 +415,7 @@ def _cell(st: dict[str, Any]) -> str:
         text += " **bimodal**"
     if st["outlier"]:
         text += f" **worst {st['max']:.3g}**"
-    if st["met"] is True:
+    if st["met"] is True and not st["outlier"]:
         text += " ✓"
     return text
 
