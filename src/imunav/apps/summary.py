@@ -36,7 +36,7 @@ def run_summary(log: ImuLog, traj: Trajectory) -> dict[str, Any]:
         out["detrending"] = dict(traj.meta["detrending"])
     rest = traj.meta.get("rest_samples")
     if rest:  # eskf: what became of the detector's rest candidates
-        out["rest_candidates"] = dict(rest)
+        out["rest_samples"] = dict(rest)
     updates = traj.meta.get("eskf_updates")
     aided = ("drag_accepted", "drag_rejected", "vertical_prior_updates")
     if updates and any(updates.get(k) for k in aided):  # only when flight aiding was asked for
@@ -92,8 +92,8 @@ def format_summary(summary: dict[str, Any]) -> str:
     ]
     if "aiding" in summary:
         lines.append(f"aiding     {summary['aiding']}")
-    if "rest_candidates" in summary:
-        r = summary["rest_candidates"]
+    if "rest_samples" in summary:
+        r = summary["rest_samples"]
         lines.append(
             f"rest       {r.get('candidates', 0)} candidate samples (detector): {r.get('accepted', 0)} "
             f"accepted, {r.get('forced', 0)} forced, {r.get('rejected', 0)} refused by the filter, "
