@@ -1,4 +1,5 @@
-"""The selectable rest detectors (paper Alg. 1, std+mean, Skog et al.'s SHOE, ARED, MAG): what each
+"""The selectable rest detectors (paper Alg. 1, std+mean, Skog et al.'s SHOE, ARED, MAG, the graph
+detector MBGTD): what each
 statistic sees and where it is blind, on signals with a known answer.
 
 The kernel's agreement with the numpy oracle for every detector is in test_pipeline_oracle.py.
@@ -53,8 +54,8 @@ def test_white_noise_at_rest_is_rest(detector: str) -> None:
 #: (motion, detectors that see it, detectors blind to it): the turn has no |f| change and no
 #: variance, the shake no rotation and (to first order) no |f| change.
 BLIND_SPOTS = [
-    ("turn", {"std+mean", "shoe", "ared"}, {"std", "mag"}),
-    ("shake", {"std", "std+mean", "shoe"}, {"ared", "mag"}),
+    ("turn", {"std+mean", "shoe", "ared"}, {"std", "mag", "mbgtd"}),
+    ("shake", {"std", "std+mean", "shoe", "mbgtd"}, {"ared", "mag"}),
 ]
 
 
@@ -135,6 +136,24 @@ def test_statistics_cross_their_threshold_where_the_formula_says(
         )
         inner = still[(log.t_s > 4.5) & (log.t_s < 7.5)]
         assert inner.all() if rest else not inner.any(), (detector, factor)
+
+
+@pytest.mark.parametrize("factor", [0.97, 1.03])
+def test_graph_statistic_crosses_its_threshold_at_a_step_of_one_and_a_half_thresholds(factor: float) -> None:
+    """MBGTD sees a change of f inside the window, not its level: a step of d in the z specific
+    force at 4 s gives T = d / th at the split on the step (noise 1e-4 m/s^2 against the 0.03 m/s^2
+    floor: T moves by ~0.005), so rest everywhere below 1.5 thresholds; above, motion while the
+    step is in the window's middle half, and rest again once the window is past it (a constant
+    offset is rest, unlike for mag)."""
+    edge = 1.5 * 0.03
+    log = _offset_log(2, factor * edge, force=True)
+    cal = calibrate(log, (0.0, 3.0))
+    s = StationarySettings(detector="mbgtd")
+    trailing = detect_stationary(log.t_s, log.gyro_b_radps, log.accel_b_mps2, cal, s, centered=False)
+    # trailing window of 30 samples: the step is in its middle half for samples 400+8 .. 400+22
+    assert trailing[(log.t_s > 4.5) & (log.t_s < 7.5)].all()
+    across = trailing[(log.t_s > 4.085) & (log.t_s < 4.215)]
+    assert across.all() if factor < 1.0 else not across.any()
 
 
 @pytest.mark.filterwarnings("ignore:.*taken as at rest, yet the log moves")  # mag calls the turn rest

@@ -35,6 +35,7 @@ LAYERS: tuple[tuple[str, frozenset[str]], ...] = (
                 "frames",
                 "calibrate",
                 "stationary",
+                "graph_detector",
                 "candidates",
                 "runs",
                 "zvc",

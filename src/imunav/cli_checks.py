@@ -266,7 +266,8 @@ def add_preset_option(p: argparse.ArgumentParser) -> None:
         "--detector",
         choices=DETECTORS,
         help="rest detector for an IMU log (default: the preset's, std+mean): std (the paper's "
-        "Alg. 1), std+mean, or Skog et al.'s shoe (GLRT), ared (gyro energy), mag (|f| - g); all "
+        "Alg. 1), std+mean, Skog et al.'s shoe (GLRT), ared (gyro energy), mag (|f| - g), or mbgtd "
+        "(a change of f inside the window, Bebek et al.'s graph detector); all "
         "on the static noise (the suite runs its own settings)",
     )
 

@@ -25,6 +25,9 @@ of Alg. 1 (:func:`thresholds`: per axis ``th_i`` = ``std_factor`` x the static n
 ``"mag"`` (acceleration magnitude, Skog eq. 10)
     ``mean((|f| - g)^2) / th_norm^2 < 1``: the accelerometer's magnitude alone (blind to a turn
     in place and to a tilted steady acceleration, whose |f| is g to first order).
+``"mbgtd"`` (Bebek et al. 2010's graph-theoretic detector, :mod:`imunav.graph_detector`)
+    the largest mean distance, in thresholds, between an earlier and a later part of the window's
+    specific forces ``< 1.5``: a change of f inside the window (blind to a turn and to any constant f).
 
 At rest each statistic has an expected value of at most about (static std / th)^2 = 1/9 at the
 default factors 3 (less where a floor applies), so white noise alone almost never crosses 1.
@@ -55,15 +58,17 @@ from numpy.typing import NDArray
 from imunav._numba import fdiv, kernel, ring_index
 from imunav._types import BoolArray, FloatArray
 from imunav.errors import SettingsError
+from imunav.graph_detector import GRAPH_THRESHOLD, graph_statistic
 from imunav.records import Calibration
 from imunav.runs import centre_mask_kernel, onset_mask_kernel
 
 #: The detectors, in the order of their code in the parameter array (``DP_MODE``).
-Detector = Literal["std", "std+mean", "shoe", "ared", "mag"]
+Detector = Literal["std", "std+mean", "shoe", "ared", "mag", "mbgtd"]
 DETECTORS: tuple[str, ...] = get_args(Detector)
 MODE_SHOE, MODE_ARED, MODE_MAG = DETECTORS.index("shoe"), DETECTORS.index("ared"), DETECTORS.index("mag")
+MODE_GRAPH = DETECTORS.index("mbgtd")
 #: A bit of the kernels' token (``ndim - 1`` of a zero-size array, as
-#: :func:`imunav.navbuffer.method_token`): Skog's statistics compiled in (shoe, ared, mag).
+#: :func:`imunav.navbuffer.method_token`): the statistics compiled in (shoe, ared, mag, mbgtd).
 S_ENERGY = 16
 
 
@@ -75,10 +80,10 @@ class StationarySettings:
     ----------
     window_s : float
         Window length, s (paper: n = 30 samples at 100 Hz = 0.3 s).
-    detector : {"std+mean", "std", "shoe", "ared", "mag"}
+    detector : {"std+mean", "std", "shoe", "ared", "mag", "mbgtd"}
         ``"std"`` is the paper's test alone; ``"std+mean"`` also tests the window means;
-        ``"shoe"``, ``"ared"``, ``"mag"``: Skog et al.'s detectors (module docstring), on the
-        same thresholds.
+        ``"shoe"``, ``"ared"``, ``"mag"``: Skog et al.'s detectors, ``"mbgtd"`` the graph
+        detector (module docstring), on the same thresholds.
     std_factor : float
         Threshold on each axis' windowed std = ``std_factor`` x that axis' static noise std.
     mean_factor : float
@@ -114,7 +119,7 @@ class StationarySettings:
 
 
 def detector_code(settings: StationarySettings) -> int:
-    """The token bits the detector needs: :data:`S_ENERGY` for Skog's detectors, else 0."""
+    """The token bits the detector needs: :data:`S_ENERGY` for Skog's detectors and mbgtd, else 0."""
     return S_ENERGY if DETECTORS.index(settings.detector) >= MODE_SHOE else 0
 
 
@@ -369,8 +374,9 @@ def _energy_rule(
     x5: float,
     x6: float,
 ) -> bool:
-    """Skog et al.'s SHOE, ARED or MAG statistic of the window after the sample's signals ``x``
-    (``mode``: MODE_SHOE, MODE_ARED or MODE_MAG; :func:`detect_step` calls it for those only)."""
+    """Skog et al.'s SHOE, ARED or MAG statistic of the window after the sample's signals ``x``, or
+    the graph statistic (``mode``: MODE_SHOE, MODE_ARED, MODE_MAG or MODE_GRAPH; :func:`detect_step`
+    calls it for those only)."""
     e_rate = 0.0  # sum_i mean(w_i^2) / th_gi^2
     e_force = 0.0  # sum_i var(f_i) / th_fi^2
     e_mag = 0.0  # mean((|f| - g)^2) / th_norm^2
@@ -394,6 +400,11 @@ def _energy_rule(
         return e_rate + e_force + fdiv(gap * gap, th_f2 / 3.0) < 6.0
     if mode == MODE_ARED:
         return e_rate < 3.0
+    if mode == MODE_GRAPH:  # the centred specific force of the ring's signals 3-5
+        t_graph = graph_statistic(
+            ds, so + DS_RING + 3, N_SIGNALS, k, w, dp[po + DP_TH + 3], dp[po + DP_TH + 4], dp[po + DP_TH + 5]
+        )
+        return t_graph < GRAPH_THRESHOLD
     return mode == MODE_MAG and e_mag < 1.0
 
 

@@ -47,7 +47,7 @@ def warm_up() -> float:
     literal = replace(NavSettings(), zvc=ZvcSettings(mode="literal"))
     navigate(log, "kf-zvc", literal, intermediates=True)
     navigate(log, "kf-zvc", literal, causal=True, intermediates=True)
-    _say("the Skog rest detectors (--detector shoe/ared/mag) for kf-zvc and eskf")
+    _say("the statistical rest detectors (--detector shoe/ared/mag/mbgtd) for kf-zvc and eskf")
     skog = NavSettings(stationary=StationarySettings(detector="shoe"))
     for name in ("kf-zvc", "eskf"):
         navigate(log, name, skog)

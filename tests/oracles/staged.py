@@ -58,7 +58,7 @@ def trailing_mean_var(x: FloatArray, window: int) -> tuple[FloatArray, FloatArra
 
 
 def trailing_detector(log: ImuLog, calib: Calibration, s: NavSettings, window: int) -> BoolArray:
-    """Paper Alg. 1 (+ the window means of ``detector="std+mean"``), or SHOE/ARED/MAG, on trailing windows."""
+    """Paper Alg. 1 (+ the window means of ``detector="std+mean"``), or SHOE/ARED/MAG/MBGTD, trailing."""
     g, f = log.gyro_b_radps, log.accel_b_mps2
     sig = np.column_stack(
         (
@@ -76,6 +76,8 @@ def trailing_detector(log: ImuLog, calib: Calibration, s: NavSettings, window: i
         return np.asarray(rate_energy < 3.0, dtype=bool)
     if detector == "mag":
         return np.asarray((var[:, 6] + mean[:, 6] ** 2) / th.accel_norm_mps2**2 < 1.0, dtype=bool)
+    if detector == "mbgtd":
+        return graph_detector(f / th.accel_std_mps2, window)
     if detector == "shoe":
         force_var = np.sum(var[:, 3:6] / th.accel_std_mps2**2, axis=1)
         gap = np.linalg.norm(mean[:, 3:6] + calib.accel_mean_b_mps2, axis=1) - calib.gravity_mps2
@@ -87,6 +89,24 @@ def trailing_detector(log: ImuLog, calib: Calibration, s: NavSettings, window: i
         still &= np.all(np.abs(mean[:, :3]) < th.gyro_mean_radps, axis=1)
         still &= np.abs(mean[:, 6]) < th.accel_norm_mps2
     return np.asarray(still, dtype=bool)
+
+
+def graph_detector(f_th: FloatArray, window: int) -> BoolArray:
+    """MBGTD (imunav.graph_detector): per trailing window of the specific force in thresholds, the
+    largest mean distance between the samples before and after a split (each part >= n // 4)."""
+    still = np.empty(f_th.shape[0], dtype=bool)
+    for k in range(f_th.shape[0]):
+        x = f_th[max(0, k - window + 1) : k + 1]
+        n = x.shape[0]
+        q = max(1, n // 4)
+        if n < 2:
+            still[k] = True
+            continue
+        d = np.linalg.norm(x[:, None, :] - x[None, :, :], axis=2)
+        split = np.arange(q, n - q + 1)
+        cross = np.array([d[:s, s:].sum() for s in split]) / (split * (n - split))
+        still[k] = cross.max() < 1.5
+    return still
 
 
 def runs_of(mask: BoolArray) -> list[tuple[int, int]]:
