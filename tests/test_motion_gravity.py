@@ -7,6 +7,10 @@ a. The measurement's std must cover that (``EskfSettings.gravity_motion_std_mps2
 With 0.5 m/s^2 the filter took those blocks as tilt looks accurate to 3 deg and grew confident in a
 wrong tilt; on the MEMS legs check's seed 18 that tilt then failed every later rest's stillness
 test (430 % of path).
+
+The rejection window's reference moves with the accelerometer bias along the vertical
+(``EskfSettings.hover_tau_s``): a fixed one ends gravity aiding once a warming accelerometer has
+moved |f| out of it.
 """
 
 from __future__ import annotations
@@ -17,8 +21,16 @@ import numpy as np
 
 from imunav import navigate
 from imunav.kalman.eskf import EskfSettings
-from imunav.report.acceptance import CHECKS, get_check, run_check, simulate_case
+from imunav.report.acceptance import (
+    CHECKS,
+    get_check,
+    long_flight_check,
+    run_check,
+    simulate_case,
+    tilt_rmse_deg,
+)
 from imunav.settings import NavSettings
+from imunav.sim import SensorErrors
 
 
 def test_no_seed_of_the_legs_check_diverges() -> None:
@@ -52,3 +64,22 @@ def test_velocity_after_each_move_is_within_the_filters_own_covariance() -> None
             nees.append(float(np.sum((err / traj.vel_std_mps[k]) ** 2)))
     assert len(nees) == 60
     assert np.percentile(nees, 90) <= 1.5 * 6.25, np.round(nees, 1)
+
+
+def test_a_warming_accelerometer_does_not_end_gravity_aiding() -> None:
+    """The rejection's reference follows the vertical accelerometer bias (``hover_tau_s``).
+
+    600 s never-resting flight, MEMS errors plus a body-z accel drift of 6e-4 m/s^2/s (0.36 m/s^2 at
+    the end: the 1 h MEMS flight's drift, 1e-4 m/s^2/s, reaches that in an hour, and there the
+    fixed reference let 6 of 20 seeds diverge to 33-81 deg). Allowed tilt RMSE 2 deg: 1.5 x the
+    MEMS 600 s check's p90 (1.32 deg). Measured on seeds 0-3: 0.69-1.31 deg; with the fixed
+    reference 5.7-9.1 deg, as gravity aiding stops once |f| leaves the window (asserted > 4)."""
+    mems = SensorErrors()
+    warming = replace(mems, accel=replace(mems.accel, drift_per_s=(0.0, 0.0, 6e-4)))
+    fixed = NavSettings(eskf=replace(EskfSettings(), hover_tau_s=np.inf))
+    for seed in range(4):
+        log, truth = simulate_case(long_flight_check(600.0), seed, warming)
+        following = tilt_rmse_deg(np.asarray(navigate(log, "eskf").euler_rad), truth)
+        stale = tilt_rmse_deg(np.asarray(navigate(log, "eskf", fixed).euler_rad), truth)
+        assert following <= 2.0, (seed, following)
+        assert stale > 4.0, (seed, stale)

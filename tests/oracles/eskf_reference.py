@@ -51,6 +51,7 @@ class ReferenceEskf:
     status: int = 0
     rejected_s: float = 0.0
     hold: np.ndarray | None = None
+    hover_dev: float = 0.0  # the acceleration rejection's reference - hover_force
     counts: dict[str, int] = field(
         default_factory=lambda: dict.fromkeys(
             (
@@ -320,12 +321,16 @@ class ReferenceEskf:
         else:
             self.rejected_s = 0.0
             self.hold = None
-        near_g = n > 0 and abs(np.linalg.norm(f_mean) - self.hover_force) <= s.accel_rejection_mps2
+        reference = self.hover_force + self.hover_dev
+        near_g = n > 0 and abs(np.linalg.norm(f_mean) - reference) <= s.accel_rejection_mps2
         drag_air = s.drag is not None and self.airborne
         if motion_gravity and s.motion_gravity and near_g and not drag_air:
             ok = self.gravity_update(f_mean, s.gravity_motion_std_mps2**2, gate_motion, False)[0]
             self.counts["grav_ok" if ok else "grav_no"] += 1
-        if n > 0:
+        if n > 0:  # the reference follows the mean world-vertical specific force
+            fz_w = float((self.rot.as_matrix() @ f_mean)[2])
+            alpha = min(1.0, block_t / s.hover_tau_s)
+            self.hover_dev += alpha * (fz_w - self.hover_force - self.hover_dev)
             v_mean = np.mean([b[4] for b in self.block], axis=0)
             self.flight_aiding(status in (1, 3), g_mean, f_mean, v_mean, block_t)
         self.status = status

@@ -23,7 +23,8 @@ the quantile of chi2 with 3 degrees of freedom at the given probability; 0.999 -
   yaw, not the bias) and never forced. The zero velocity while the body turns is what makes the
   horizontal accelerometer bias observable before the next rest.
 * in motion (optional): gravity direction with acceleration rejection: only when
-  | |f| - |f_static| | <= ``accel_rejection_mps2`` and the innovation passes its own gate.
+  | |f| - reference | <= ``accel_rejection_mps2`` and the innovation passes its own gate; the
+  reference starts at |f_static| and follows the vertical accelerometer bias (``hover_tau_s``).
 """
 
 from __future__ import annotations

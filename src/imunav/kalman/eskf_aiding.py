@@ -1,4 +1,4 @@
-"""Numba aiding of a flying multirotor in the error-state filter: rotor drag, vertical-speed prior.
+"""Numba aiding of a flying multirotor in the error-state filter: drag, vertical prior, hover reference.
 
 Rotor drag (model and frames: :mod:`imunav.drag`). At a covariance epoch in flight, from the block
 means of the raw gyro ``mg``, specific force ``mf`` and the nominal velocity ``mv_w``::
@@ -29,6 +29,9 @@ Flight phase: ``N_AIRBORNE`` is set once the blocks have been other than accepte
 ``P_GROUND_SWITCH_S`` in a row (take-off: the rotor vibration and the motion keep the rest
 detector off), and cleared after that long of accepted rest (landed). On the ground the rest
 updates hold; the drag model is invalid there (a tilted ground would read as velocity).
+
+Gravity aiding in motion: its acceleration rejection's reference follows the accelerometer bias
+along the vertical (:func:`follow_vertical_bias`), so a warming accelerometer does not end it.
 """
 
 from __future__ import annotations
@@ -46,6 +49,7 @@ from imunav.kalman.eskf_kernels import (
     N_DRAG_ACCEPTED,
     N_DRAG_REJECTED,
     N_DRAG_REJECTED_S,
+    N_HOVER_DEV,
     N_LANDINGS,
     N_MOTION_S,
     N_PREV_RATE,
@@ -62,6 +66,8 @@ from imunav.kalman.eskf_kernels import (
     P_FORCE_AFTER_S,
     P_GATE_DRAG,
     P_GROUND_SWITCH_S,
+    P_HOVER_FORCE,
+    P_HOVER_TAU_S,
     P_USE_DRAG,
     P_VERT_VAR,
     X_ATT,
@@ -192,3 +198,26 @@ def eskf_flight_aiding(
         eskf_update_vertical(nom, cov, fdiv(params[P_VERT_VAR], block_t))
         nom[N_VERT_UPDATES] += 1.0
     return bool(airborne)
+
+
+@kernel(inline="always")
+def follow_vertical_bias(
+    nom: NDArray[np.float64], params: NDArray[np.float64], mfx: float, mfy: float, mfz: float, block_t: float
+) -> None:
+    """Move the acceleration rejection's reference with the accelerometer bias along the vertical.
+
+    A vehicle cannot accelerate up or down for long, so over a long window the mean of the
+    world-vertical specific force ``(rot_wb f)_z`` is g plus the bias along the vertical (no a^2 / 2g
+    term, unlike a mean of |f|); ``N_HOVER_DEV`` is its exponential mean (time constant
+    ``P_HOVER_TAU_S``) less the static period's |f|. With a fixed reference a warming accelerometer
+    leaves the window: simulated 1 h flight, MEMS drift 1e-4 m/s^2/s, gravity aiding then stopped and
+    the tilt RMSE reached 33-81 deg on 6 of 20 seeds (``EskfSettings.hover_tau_s``).
+    """
+    qw, qx, qy, qz = nom[N_QUAT], nom[N_QUAT + 1], nom[N_QUAT + 2], nom[N_QUAT + 3]
+    fz_w = (  # row z of rot_wb (eskf_kernels.quat_to_matrix) times the block-mean f
+        2.0 * (qx * qz - qw * qy) * mfx
+        + 2.0 * (qy * qz + qw * qx) * mfy
+        + (1.0 - 2.0 * (qx * qx + qy * qy)) * mfz
+    )
+    alpha = min(1.0, block_t / params[P_HOVER_TAU_S])
+    nom[N_HOVER_DEV] += alpha * (fz_w - params[P_HOVER_FORCE] - nom[N_HOVER_DEV])

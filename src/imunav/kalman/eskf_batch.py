@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from imunav._numba import kernel
 from imunav.frames import euler_to_quat
-from imunav.kalman.eskf_aiding import eskf_flight_aiding
+from imunav.kalman.eskf_aiding import eskf_flight_aiding, follow_vertical_bias
 from imunav.kalman.eskf_kernels import (
     C_P,
     C_PHI,
@@ -39,6 +39,7 @@ from imunav.kalman.eskf_kernels import (
     N_GRAV_REJECTED,
     N_HOLD_ACTIVE,
     N_HOLD_POS,
+    N_HOVER_DEV,
     N_LAST_NIS,
     N_POS,
     N_QUAT,
@@ -227,7 +228,7 @@ def eskf_epoch_updates(
         # 1.34 deg this way, 2.40 against |f - b_a| and g, 1.59 against |f| and g, measured with
         # the gravity-in-motion std of 0.5 m/s^2 of then)
         fnorm = math.sqrt(mfx * mfx + mfy * mfy + mfz * mfz)
-        if abs(fnorm - params[P_HOVER_FORCE]) <= params[P_ACCEL_REJECT]:
+        if abs(fnorm - params[P_HOVER_FORCE] - nom[N_HOVER_DEV]) <= params[P_ACCEL_REJECT]:
             ok, _nis = eskf_update_gravity(
                 nom, cov, mfx, mfy, mfz, g, params[P_GRAV_MOTION_VAR], params[P_GATE_MOTION], False
             )
@@ -236,6 +237,7 @@ def eskf_epoch_updates(
             else:
                 nom[N_GRAV_REJECTED] += 1.0
     if n > 0.0:
+        follow_vertical_bias(nom, params, mfx, mfy, mfz, block_t)
         mvx, mvy, mvz = nom[N_BLOCK_VEL] * inv_n, nom[N_BLOCK_VEL + 1] * inv_n, nom[N_BLOCK_VEL + 2] * inv_n
         rest_applied = status in (REST_ACCEPTED, REST_FORCED)
         eskf_flight_aiding(

@@ -67,7 +67,8 @@ N_TAKEOFFS, N_LANDINGS = 68, 69
 N_DRAG_ACCEPTED, N_DRAG_REJECTED, N_DRAG_REJECTED_S, N_VERT_UPDATES = 70, 71, 72, 73
 N_BLOCK_TURN_N = 74  # samples of the block that are turn-in-place candidates (CAND_TURN)
 N_TURN_ACCEPTED = 75  # accepted zero-velocity updates of turn-in-place blocks
-NOM_SIZE = 76
+N_HOVER_DEV = 76  # the acceleration rejection's reference minus |f_static|: the vertical bias's drift, m/s^2
+NOM_SIZE = 77
 
 # --- covariance layers
 C_P, C_PHI, C_H, C_PHT, C_W = 0, 1, 2, 3, 4
@@ -79,7 +80,7 @@ P_GRAVITY = 1
 P_GYRO_PSD, P_ACCEL_PSD, P_GYRO_RW_PSD, P_ACCEL_RW_PSD = 2, 3, 4, 5  # densities squared
 P_ZUPT_VAR, P_ZERO_RATE_FLOOR_VAR, P_GRAV_FLOOR_VAR, P_GRAV_MOTION_VAR, P_HOLD_VAR = 6, 7, 8, 9, 10
 P_GATE_REST, P_GATE_AUX, P_GATE_MOTION = 11, 12, 13  # chi-square quantiles, 3 degrees of freedom
-P_ACCEL_REJECT = 14  # | |f| - |f_static| | limit for gravity aiding in motion, m/s^2
+P_ACCEL_REJECT = 14  # | |f| - reference | limit for gravity aiding in motion, m/s^2
 P_FORCE_AFTER_S = 15  # accept a candidate run rejected continuously this long
 P_USE_ZERO_RATE, P_USE_REST_GRAVITY, P_USE_HOLD, P_USE_MOTION_GRAVITY = 16, 17, 18, 19
 P_USE_STILL_TEST = 20  # test a candidate's rate and specific force against the state first
@@ -94,7 +95,8 @@ P_VERT_VAR = 40  # vertical-speed prior variance in flight, (m/s)^2 (0: off)
 P_GROUND_SWITCH_S = 41  # continuous motion that means take-off / accepted rest that means landing, s
 P_TURN_ARM = 42  # largest distance of the IMU from a turn-in-place axis, m (velocity |w| r)
 P_HOVER_FORCE = 43  # |mean f| of the static period (bias along gravity included), m/s^2
-PARAM_SIZE = 44
+P_HOVER_TAU_S = 44  # time constant of the reference's mean of the world-vertical specific force, s
+PARAM_SIZE = 45
 
 # --- rest candidate codes (the filter's input per sample)
 #: not a candidate; at rest (still: zero velocity, rate = bias, specific force = gravity); turning

@@ -37,6 +37,7 @@ from imunav.kalman.eskf_kernels import (
     P_GYRO_SCALE_VAR,
     P_HOLD_VAR,
     P_HOVER_FORCE,
+    P_HOVER_TAU_S,
     P_STILL_FLOOR_VAR,
     P_TURN_ARM,
     P_USE_DRAG,
@@ -129,8 +130,14 @@ class EskfSettings:
     zero_rate, rest_gravity, motion_gravity : bool
         Enable the zero-rate and rest-gravity updates and gravity aiding in motion.
     accel_rejection_mps2 : float
-        Gravity aiding in motion only when | |f| - |f_static| | is at most this (|f_static|: what
-        the accelerometer read at rest, bias included).
+        Gravity aiding in motion only when | |f| - reference | is at most this. The reference starts
+        at |f_static| (what the accelerometer read at rest, bias included) and follows the
+        accelerometer bias along the vertical (``hover_tau_s``).
+    hover_tau_s : float
+        Time constant, s, of the reference's exponential mean of the world-vertical specific
+        force (a vehicle cannot accelerate up or down for long: that mean is g plus the vertical
+        bias). ``inf``: the fixed |f_static|. 60 s: on the simulated 1 h MEMS flight (accel bias
+        drift 1e-4 m/s^2/s) the fixed reference let 6 of 20 seeds diverge (tilt RMSE 33-81 deg).
     gravity_mps2 : float or None
         Gravity magnitude the filter uses: standard gravity by default (as PX4 EKF2 and Fusion
         assume), or a known local value. The static period's |mean f| - g is then a reading of
@@ -164,6 +171,7 @@ class EskfSettings:
     rest_gravity: bool = True
     motion_gravity: bool = True
     accel_rejection_mps2: float = 0.1
+    hover_tau_s: float = 60.0
     gravity_mps2: float | None = STANDARD_GRAVITY_MPS2
     gravity_std_mps2: float = 0.02
     still_test: bool = True
@@ -225,6 +233,8 @@ class EskfSettings:
             math.isfinite(self.vertical_prior_mps) and self.vertical_prior_mps > 0.0
         ):
             raise SettingsError(f"vertical_prior_mps must be finite and > 0, got {self.vertical_prior_mps!r}")
+        if not self.hover_tau_s > 0.0:  # (inf: a fixed reference)
+            raise SettingsError(f"hover_tau_s must be > 0 (inf: fixed), got {self.hover_tau_s!r}")
         if not (math.isfinite(self.ground_switch_s) and self.ground_switch_s > 0.0):
             raise SettingsError(f"ground_switch_s must be finite and > 0, got {self.ground_switch_s!r}")
         if self.drag is not None and not isinstance(self.drag, DragModel):
@@ -290,6 +300,7 @@ def params_array(settings: EskfSettings, calib: Calibration) -> FloatArray:
     p[P_COV_PERIOD] = settings.cov_period_s
     p[P_GRAVITY] = gravity_of(calib, settings)
     p[P_HOVER_FORCE] = calib.gravity_mps2
+    p[P_HOVER_TAU_S] = settings.hover_tau_s
     p[P_GYRO_PSD] = settings.gyro_noise_radps_per_sqrt_hz**2
     p[P_ACCEL_PSD] = settings.accel_noise_mps2_per_sqrt_hz**2
     p[P_GYRO_RW_PSD] = settings.gyro_bias_rw_radps_per_sqrt_s**2
