@@ -44,7 +44,8 @@ def _with_motion(kind: str) -> ImuLog:
 
 @pytest.mark.parametrize("detector", DETECTORS)
 def test_white_noise_at_rest_is_rest(detector: str) -> None:
-    """At rest each statistic's expected value is ~1/9 of its threshold (std_factor 3): over 60 s
+    """At rest each of Skog's statistics is ~1/9 of its threshold and mbgtd's ~0.5 of its 1.5
+    (std_factor 3; its p99.9 ~ 1.0): over 60 s
     of white noise (gyro 0.002 rad/s, accel 0.02 m/s^2) at most 0.1 % of the samples may be called
     motion."""
     still = _mask(static_log(60.0, seed=5), detector)
@@ -150,7 +151,7 @@ def test_graph_statistic_crosses_its_threshold_at_a_step_of_one_and_a_half_thres
     cal = calibrate(log, (0.0, 3.0))
     s = StationarySettings(detector="mbgtd")
     trailing = detect_stationary(log.t_s, log.gyro_b_radps, log.accel_b_mps2, cal, s, centered=False)
-    # trailing window of 30 samples: the step is in its middle half for samples 400+8 .. 400+22
+    # trailing window of 30 samples, q = 7: the step is at a split for samples 406 .. 422
     assert trailing[(log.t_s > 4.5) & (log.t_s < 7.5)].all()
     across = trailing[(log.t_s > 4.085) & (log.t_s < 4.215)]
     assert across.all() if factor < 1.0 else not across.any()

@@ -25,7 +25,7 @@ from imunav.kalman.eskf import (
     settings_from_calibration,
     settings_from_kalibr,
 )
-from imunav.kalman.eskf_kernels import C_P, N_BA, N_QUAT, X_BA
+from imunav.kalman.eskf_kernels import C_P, N_BA, N_HOVER_DEV_MPS2, N_QUAT, X_BA
 from imunav.records import ASSUMED_CALIBRATION_SAMPLES, Calibration
 from imunav.sim.errors import TriadErrors
 from oracles.eskf_reference import eskf_reference
@@ -91,6 +91,8 @@ _DRAG = DragModel(
     flight=st.sampled_from(["off", "drag", "vertical", "drag+vertical"]),
     ground_switch_s=st.sampled_from([0.02, 0.1]),
     as_bool=st.booleans(),
+    hover_tau_s=st.sampled_from([60.0, 0.05, np.inf]),
+    hover_tilt_std_rad=st.sampled_from([0.05, 0.001, 1.0]),
 )
 def test_kernel_matches_numpy_oracle(
     seed: int,
@@ -107,6 +109,8 @@ def test_kernel_matches_numpy_oracle(
     flight: str,
     ground_switch_s: float,
     as_bool: bool,
+    hover_tau_s: float,
+    hover_tilt_std_rad: float,
 ) -> None:
     calib, t, gyro, accel, rest = _random_log(seed, n, motion, p_switch)
     if as_bool:  # a bool mask (the API before the turn codes): True is CAND_STILL
@@ -123,6 +127,8 @@ def test_kernel_matches_numpy_oracle(
         drag=_DRAG if "drag" in flight else None,
         vertical_prior_mps=0.3 if "vertical" in flight else None,
         ground_switch_s=ground_switch_s,
+        hover_tau_s=hover_tau_s,  # 0.05 s: the reference moves by the block within 250 samples
+        hover_tilt_std_rad=hover_tilt_std_rad,  # 0.001: it never follows; 1.0: it always does
     )
     ref = eskf_reference(
         t, gyro, accel, rest, initial_state(calib, s), s, gravity_of(calib, s), calib.gravity_mps2
@@ -151,6 +157,7 @@ def test_kernel_matches_numpy_oracle(
     np.testing.assert_array_equal(got, ref["counts"])
     keys = ("takeoffs", "landings", "drag_accepted", "drag_rejected", "vertical_prior_updates")
     np.testing.assert_array_equal([c[k] for k in keys], ref["flight"])
+    np.testing.assert_allclose(out.state.nom[N_HOVER_DEV_MPS2], ref["hover_dev_mps2"], rtol=1e-9, atol=1e-12)
     # invariants: P symmetric positive semi-definite, unit quaternion
     P = out.state.cov[C_P]
     np.testing.assert_array_equal(P, P.T)
@@ -196,6 +203,13 @@ def test_settings_from_calibration_and_kalibr() -> None:
         settings_from_kalibr({key: v for key, v in kalibr.items() if key != "accelerometer_random_walk"})
     with pytest.raises(SettingsError, match="zupt_std_mps"):
         EskfSettings(zupt_std_mps=0.0)
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(SettingsError, match="hover_tau_s"):
+            EskfSettings(hover_tau_s=bad)
+    assert EskfSettings(hover_tau_s=np.inf).hover_tau_s == np.inf  # inf: the fixed reference
+    for bad in (0.0, np.inf, float("nan")):
+        with pytest.raises(SettingsError, match="hover_tilt_std_rad"):
+            EskfSettings(hover_tilt_std_rad=bad)
 
 
 def _run_sim(name: str, seed: int, s: EskfSettings | None = None, **kwargs: object) -> tuple:

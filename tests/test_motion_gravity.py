@@ -18,9 +18,12 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from imunav import navigate
-from imunav.kalman.eskf import EskfSettings
+from imunav.calibrate import calibrate
+from imunav.kalman.eskf import EskfSettings, EskfState, eskf_filter
+from imunav.kalman.eskf_kernels import C_P, N_GRAV_ACCEPTED, N_QUAT, X_ATT
 from imunav.report.acceptance import (
     CHECKS,
     get_check,
@@ -83,3 +86,48 @@ def test_a_warming_accelerometer_does_not_end_gravity_aiding() -> None:
         stale = tilt_rmse_deg(np.asarray(navigate(log, "eskf", fixed).euler_rad), truth)
         assert following <= 2.0, (seed, following)
         assert stale > 4.0, (seed, stale)
+
+
+def _up_b(euler_rad: np.ndarray) -> np.ndarray:
+    """The world's up in the body frame, rot_wb^T e_z (rot_wb = Rz(yaw) Ry(pitch) Rx(roll))."""
+    return np.asarray(Rotation.from_euler("ZYX", euler_rad[:, ::-1]).inv().apply([0.0, 0.0, 1.0]))
+
+
+def test_an_unaided_wrong_tilt_does_not_move_the_reference_away() -> None:
+    """The reference reads the vertical through the estimated attitude, so it follows only aided
+    blocks: a tilt error phi reads (g + b) cos(phi), and following it while aiding is off would
+    move the window away from |f| for good (review of the first version: a 15 deg roll error and
+    120 s without gravity aiding left 0-1 gravity looks accepted in the next 280 s and a tilt RMSE
+    of 9.6-21 deg over the last 200 s, seeds 0-2).
+
+    600 s MEMS flight, causal, in three chunks: to 200 s; 200-320 s with a 15 deg roll error put
+    into the state (its variance added) and gravity aiding off; then on again. Allowed over
+    the last 200 s: tilt RMSE 3 deg (the fixed reference gives 1.2-2.5 deg here), and at least 100
+    gravity looks accepted after the outage (fixed: 181-4427)."""
+    roll_rad = np.radians(15.0)
+    for seed in range(3):
+        log, truth = simulate_case(long_flight_check(600.0), seed)
+        assert truth.euler_rad is not None
+        t, gyro, accel = log.t_s, log.gyro_b_radps, log.accel_b_mps2
+        calib = calibrate(log, (0.0, 2.5))
+        rest = (t < 2.5).astype(np.int8)
+        k1, k2 = np.searchsorted(t, 200.0), np.searchsorted(t, 320.0)
+        s = EskfSettings()
+        first = eskf_filter(t[:k1], gyro[:k1], accel[:k1], rest[:k1], calib, s)
+        nom, cov = first.state.nom.copy(), first.state.cov.copy()
+        w, x, y, z = nom[N_QUAT : N_QUAT + 4]
+        rot = Rotation.from_quat([x, y, z, w]) * Rotation.from_rotvec([roll_rad, 0.0, 0.0])
+        x, y, z, w = rot.as_quat()
+        nom[N_QUAT : N_QUAT + 4] = (w, x, y, z)
+        cov[C_P][X_ATT : X_ATT + 2, X_ATT : X_ATT + 2] += np.eye(2) * roll_rad**2
+        off = replace(s, motion_gravity=False)
+        chunk = slice(k1, k2)
+        seeded = EskfState(nom, cov)
+        outage = eskf_filter(t[chunk], gyro[chunk], accel[chunk], rest[chunk], calib, off, state=seeded)
+        accepted_before = outage.state.nom[N_GRAV_ACCEPTED]
+        after = eskf_filter(t[k2:], gyro[k2:], accel[k2:], rest[k2:], calib, s, state=outage.state)
+        last = t[k2:] > 400.0
+        cos = np.einsum("ij,ij->i", _up_b(after.euler_rad[last]), _up_b(truth.euler_rad[k2:][last]))
+        tilt_deg = float(np.degrees(np.sqrt(np.mean(np.arccos(np.clip(cos, -1.0, 1.0)) ** 2))))
+        assert tilt_deg <= 3.0, (seed, tilt_deg)
+        assert after.state.nom[N_GRAV_ACCEPTED] - accepted_before >= 100, seed

@@ -16,7 +16,9 @@ with its floor), so ``T`` is in threshold units. The window is at rest when ``T 
 :data:`GRAPH_THRESHOLD`. At rest each distance is ``sqrt(2) sigma chi_3`` per ``th = 3 sigma``, mean
 0.75; the maximum over the splits is 0.78 on average, 1.0 at the 99.9th percentile, for windows of
 20-60 samples of white noise. A step of the specific force by ``d`` inside the window's middle
-half gives ``T = |d| / th`` without noise: rest below 1.5 thresholds.
+half gives ``T = |d| / th`` without noise: rest below 1.5 thresholds. The rest value scales as
+3 / ``std_factor``: at ``std_factor`` 2 its 99.9th percentile reaches 1.5 (about 0.1 % of windows
+called motion), so this detector wants the default 3 or more.
 
 Euclidean distances, not squared ones: a squared distance would make ``T`` the difference of the
 parts' means plus their variances (a mean-change test that one large sample dominates). The cost is
@@ -34,7 +36,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from imunav._numba import kernel, ring_index
+from imunav._numba import fdiv, kernel, ring_index
 
 __all__ = ["GRAPH_THRESHOLD", "graph_statistic"]
 
@@ -77,18 +79,18 @@ def graph_statistic(
     if n < 2:
         return 0.0
     first = k - n + 1
-    i0, i1, i2 = 1.0 / th0, 1.0 / th1, 1.0 / th2
+    i0, i1, i2 = fdiv(1.0, th0), fdiv(1.0, th1), fdiv(1.0, th2)  # (a zero threshold: inf, motion)
     total = 0.0  # sum over i < q <= j
     for i in range(q):
         a = ring_index(first + i, w)
         for j in range(q, n):
             total += _distance(ring, base, stride, a, ring_index(first + j, w), i0, i1, i2)
-    best = total / (q * (n - q))
+    best = fdiv(total, float(q * (n - q)))
     for s in range(q, n - q):
         a = ring_index(first + s, w)
         for i in range(s):
             total -= _distance(ring, base, stride, ring_index(first + i, w), a, i0, i1, i2)
         for j in range(s + 1, n):
             total += _distance(ring, base, stride, a, ring_index(first + j, w), i0, i1, i2)
-        best = max(best, total / ((s + 1) * (n - s - 1)))
+        best = max(best, fdiv(total, float((s + 1) * (n - s - 1))))
     return best

@@ -29,8 +29,9 @@ of Alg. 1 (:func:`thresholds`: per axis ``th_i`` = ``std_factor`` x the static n
     the largest mean distance, in thresholds, between an earlier and a later part of the window's
     specific forces ``< 1.5``: a change of f inside the window (blind to a turn and to any constant f).
 
-At rest each statistic has an expected value of at most about (static std / th)^2 = 1/9 at the
-default factors 3 (less where a floor applies), so white noise alone almost never crosses 1.
+At rest each of Skog's statistics has an expected value of at most about (static std / th)^2 = 1/9
+at the default factors 3 (less where a floor applies), so white noise alone almost never crosses 1;
+mbgtd's is about 0.78 against its 1.5 (:mod:`imunav.graph_detector`).
 
 Windows are in seconds (converted with the median sample step) so detection works at any rate.
 
@@ -66,7 +67,7 @@ from imunav.runs import centre_mask_kernel, onset_mask_kernel
 Detector = Literal["std", "std+mean", "shoe", "ared", "mag", "mbgtd"]
 DETECTORS: tuple[str, ...] = get_args(Detector)
 MODE_SHOE, MODE_ARED, MODE_MAG = DETECTORS.index("shoe"), DETECTORS.index("ared"), DETECTORS.index("mag")
-MODE_GRAPH = DETECTORS.index("mbgtd")
+MODE_MBGTD = DETECTORS.index("mbgtd")
 #: A bit of the kernels' token (``ndim - 1`` of a zero-size array, as
 #: :func:`imunav.navbuffer.method_token`): the statistics compiled in (shoe, ared, mag, mbgtd).
 S_ENERGY = 16
@@ -311,7 +312,7 @@ def detect_step(
     """Push one raw sample (gyro rad/s, specific force m/s^2) in; True when the trailing window is at rest.
 
     Paper Alg. 1 lines 3-8 (windowed std below the threshold, per axis), plus the window means of
-    the bias-corrected gyro and of |f| - g (``"std+mean"``), or one of Skog's statistics
+    the bias-corrected gyro and of |f| - g (``"std+mean"``), or one of Skog's statistics or mbgtd's
     (``DP_MODE``: module docstring, :func:`_energy_rule`). The signals are centred on the static
     period's mean so the running sums stay small. ``token``: a zero-size array whose ndim - 1 has
     the bit :data:`S_ENERGY` when Skog's rule is to be compiled in (:func:`detector_token`; in the
@@ -375,7 +376,7 @@ def _energy_rule(
     x6: float,
 ) -> bool:
     """Skog et al.'s SHOE, ARED or MAG statistic of the window after the sample's signals ``x``, or
-    the graph statistic (``mode``: MODE_SHOE, MODE_ARED, MODE_MAG or MODE_GRAPH; :func:`detect_step`
+    the graph statistic (``mode``: MODE_SHOE, MODE_ARED, MODE_MAG or MODE_MBGTD; :func:`detect_step`
     calls it for those only)."""
     e_rate = 0.0  # sum_i mean(w_i^2) / th_gi^2
     e_force = 0.0  # sum_i var(f_i) / th_fi^2
@@ -400,7 +401,7 @@ def _energy_rule(
         return e_rate + e_force + fdiv(gap * gap, th_f2 / 3.0) < 6.0
     if mode == MODE_ARED:
         return e_rate < 3.0
-    if mode == MODE_GRAPH:  # the centred specific force of the ring's signals 3-5
+    if mode == MODE_MBGTD:  # the centred specific force of the ring's signals 3-5
         t_graph = graph_statistic(
             ds, so + DS_RING + 3, N_SIGNALS, k, w, dp[po + DP_TH + 3], dp[po + DP_TH + 4], dp[po + DP_TH + 5]
         )

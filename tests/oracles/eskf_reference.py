@@ -51,7 +51,7 @@ class ReferenceEskf:
     status: int = 0
     rejected_s: float = 0.0
     hold: np.ndarray | None = None
-    hover_dev: float = 0.0  # the acceleration rejection's reference - hover_force
+    hover_dev_mps2: float = 0.0  # the acceleration rejection's reference - hover_force
     counts: dict[str, int] = field(
         default_factory=lambda: dict.fromkeys(
             (
@@ -321,16 +321,18 @@ class ReferenceEskf:
         else:
             self.rejected_s = 0.0
             self.hold = None
-        reference = self.hover_force + self.hover_dev
+        reference = self.hover_force + self.hover_dev_mps2
         near_g = n > 0 and abs(np.linalg.norm(f_mean) - reference) <= s.accel_rejection_mps2
         drag_air = s.drag is not None and self.airborne
         if motion_gravity and s.motion_gravity and near_g and not drag_air:
             ok = self.gravity_update(f_mean, s.gravity_motion_std_mps2**2, gate_motion, False)[0]
             self.counts["grav_ok" if ok else "grav_no"] += 1
-        if n > 0:  # the reference follows the mean world-vertical specific force
+        tilt_var = self.P[6, 6] + self.P[7, 7]
+        if n > 0 and tilt_var <= s.hover_tilt_std_rad**2:  # the mean world-vertical specific force
             fz_w = float((self.rot.as_matrix() @ f_mean)[2])
             alpha = min(1.0, block_t / s.hover_tau_s)
-            self.hover_dev += alpha * (fz_w - self.hover_force - self.hover_dev)
+            self.hover_dev_mps2 += alpha * (fz_w - self.hover_force - self.hover_dev_mps2)
+        if n > 0:
             v_mean = np.mean([b[4] for b in self.block], axis=0)
             self.flight_aiding(status in (1, 3), g_mean, f_mean, v_mean, block_t)
         self.status = status
@@ -385,4 +387,5 @@ def eskf_reference(
         + [ref.counts["still_rejected"], ref.counts["turn_accepted"]]
     )
     out["flight"] = np.array(list(ref.flight.values()))
+    out["hover_dev_mps2"] = np.array(ref.hover_dev_mps2)
     return out

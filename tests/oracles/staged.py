@@ -103,8 +103,9 @@ def graph_detector(f_th: FloatArray, window: int) -> BoolArray:
             still[k] = True
             continue
         d = np.linalg.norm(x[:, None, :] - x[None, :, :], axis=2)
+        c = d.cumsum(axis=0).cumsum(axis=1)  # c[i, j] = sum of d[:i + 1, :j + 1]
         split = np.arange(q, n - q + 1)
-        cross = np.array([d[:s, s:].sum() for s in split]) / (split * (n - split))
+        cross = (c[split - 1, n - 1] - c[split - 1, split - 1]) / (split * (n - split))  # d[:s, s:]
         still[k] = cross.max() < 1.5
     return still
 

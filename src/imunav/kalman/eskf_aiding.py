@@ -42,6 +42,7 @@ from numpy.typing import NDArray
 from imunav._numba import fdiv, kernel
 from imunav.kalman.eskf_kernels import (
     C_H,
+    C_P,
     ERR_SIZE,
     N_AIRBORNE,
     N_BA,
@@ -49,7 +50,7 @@ from imunav.kalman.eskf_kernels import (
     N_DRAG_ACCEPTED,
     N_DRAG_REJECTED,
     N_DRAG_REJECTED_S,
-    N_HOVER_DEV,
+    N_HOVER_DEV_MPS2,
     N_LANDINGS,
     N_MOTION_S,
     N_PREV_RATE,
@@ -68,6 +69,7 @@ from imunav.kalman.eskf_kernels import (
     P_GROUND_SWITCH_S,
     P_HOVER_FORCE,
     P_HOVER_TAU_S,
+    P_HOVER_TILT_VAR,
     P_USE_DRAG,
     P_VERT_VAR,
     X_ATT,
@@ -202,22 +204,33 @@ def eskf_flight_aiding(
 
 @kernel(inline="always")
 def follow_vertical_bias(
-    nom: NDArray[np.float64], params: NDArray[np.float64], mfx: float, mfy: float, mfz: float, block_t: float
+    nom: NDArray[np.float64],
+    cov: NDArray[np.float64],
+    params: NDArray[np.float64],
+    mfx: float,
+    mfy: float,
+    mfz: float,
+    block_t: float,
 ) -> None:
     """Move the acceleration rejection's reference with the accelerometer bias along the vertical.
 
     A vehicle cannot accelerate up or down for long, so over a long window the mean of the
     world-vertical specific force ``(rot_wb f)_z`` is g plus the bias along the vertical (no a^2 / 2g
-    term, unlike a mean of |f|); ``N_HOVER_DEV`` is its exponential mean (time constant
-    ``P_HOVER_TAU_S``) less the static period's |f|. With a fixed reference a warming accelerometer
-    leaves the window: simulated 1 h flight, MEMS drift 1e-4 m/s^2/s, gravity aiding then stopped and
-    the tilt RMSE reached 33-81 deg on 6 of 20 seeds (``EskfSettings.hover_tau_s``).
+    term, unlike a mean of |f|); ``N_HOVER_DEV_MPS2`` is its exponential mean (time constant
+    ``P_HOVER_TAU_S``) less the static period's |f|. It follows only while the filter knows its tilt
+    (P's horizontal attitude variance at most ``P_HOVER_TILT_VAR``): a tilt error phi reads
+    (g + b) cos(phi), so following an unaided, drifting tilt would move the window away from |f|
+    for good. (Following only the blocks whose gravity look was accepted is not enough: a drift
+    that takes |f| to the window's edge then stops the following too.) With a fixed
+    reference a warming accelerometer leaves the window instead: simulated 1 h flight, MEMS drift
+    drawn per seed (std 1e-4 m/s^2/s per axis), gravity aiding then stopped and the tilt RMSE reached
+    33-81 deg on 6 of 20 seeds (``EskfSettings.hover_tau_s``).
     """
-    qw, qx, qy, qz = nom[N_QUAT], nom[N_QUAT + 1], nom[N_QUAT + 2], nom[N_QUAT + 3]
-    fz_w = (  # row z of rot_wb (eskf_kernels.quat_to_matrix) times the block-mean f
-        2.0 * (qx * qz - qw * qy) * mfx
-        + 2.0 * (qy * qz + qw * qx) * mfy
-        + (1.0 - 2.0 * (qx * qx + qy * qy)) * mfz
+    if cov[C_P, X_ATT, X_ATT] + cov[C_P, X_ATT + 1, X_ATT + 1] > params[P_HOVER_TILT_VAR]:
+        return
+    _r0, _r1, _r2, _r3, _r4, _r5, r20, r21, r22 = quat_to_matrix(
+        nom[N_QUAT], nom[N_QUAT + 1], nom[N_QUAT + 2], nom[N_QUAT + 3]
     )
-    alpha = min(1.0, block_t / params[P_HOVER_TAU_S])
-    nom[N_HOVER_DEV] += alpha * (fz_w - params[P_HOVER_FORCE] - nom[N_HOVER_DEV])
+    fz_w = r20 * mfx + r21 * mfy + r22 * mfz  # row z of rot_wb times the block-mean f
+    alpha = min(1.0, fdiv(block_t, params[P_HOVER_TAU_S]))
+    nom[N_HOVER_DEV_MPS2] += alpha * (fz_w - params[P_HOVER_FORCE] - nom[N_HOVER_DEV_MPS2])

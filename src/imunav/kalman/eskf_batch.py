@@ -39,7 +39,7 @@ from imunav.kalman.eskf_kernels import (
     N_GRAV_REJECTED,
     N_HOLD_ACTIVE,
     N_HOLD_POS,
-    N_HOVER_DEV,
+    N_HOVER_DEV_MPS2,
     N_LAST_NIS,
     N_POS,
     N_QUAT,
@@ -119,8 +119,10 @@ def eskf_epoch_updates(
     for an IMU up to ``turn_lever_arm_m`` off the axis; it is never forced, and when accepted its code
     is REST_TURN (aided, but not at rest: neither stationary nor a landing). A block with no still
     candidate (none, or only turn samples and not accepted) may use gravity aiding in motion when
-    | |f| - |f_static| | is within the acceleration rejection limit and the innovation passes the motion
-    gate. Returns the REST_* code of the block; resets the block.
+    | |f| - reference | is within the acceleration rejection limit and the innovation passes the
+    motion gate; the reference follows the vertical accelerometer bias while the tilt is known
+    (:func:`imunav.kalman.eskf_aiding.follow_vertical_bias`). Returns the REST_* code of the block;
+    resets the block.
     """
     n = nom[N_BLOCK_N]
     n_rest = nom[N_BLOCK_REST_N]
@@ -222,13 +224,13 @@ def eskf_epoch_updates(
     # in the air with drag aiding, the horizontal specific force is drag, not a tilt of gravity
     drag_air = params[P_USE_DRAG] > 0.0 and nom[N_AIRBORNE] > 0.0
     if motion_gravity and params[P_USE_MOTION_GRAVITY] > 0.0 and not drag_air:
-        # acceleration rejection against what the accelerometer read at rest, |g + b_u|: with a
-        # known g the bias along the vertical is a state, but a fixed reference keeps a wandering
-        # estimate of it from moving the window (simulated 600 s flight, tilt RMSE median
-        # 1.34 deg this way, 2.40 against |f - b_a| and g, 1.59 against |f| and g, measured with
-        # the gravity-in-motion std of 0.5 m/s^2 of then)
+        # acceleration rejection against what the accelerometer read at rest, |g + b_u|, moved
+        # with the vertical bias (follow_vertical_bias), not against |f - b_a| and g: the bias
+        # estimate along the vertical wanders in flight (simulated 600 s flight, tilt RMSE median
+        # 1.34 deg against |g + b_u|, 2.40 against |f - b_a| and g, 1.59 against |f| and g,
+        # measured with the gravity-in-motion std of 0.5 m/s^2 of then)
         fnorm = math.sqrt(mfx * mfx + mfy * mfy + mfz * mfz)
-        if abs(fnorm - params[P_HOVER_FORCE] - nom[N_HOVER_DEV]) <= params[P_ACCEL_REJECT]:
+        if abs(fnorm - (params[P_HOVER_FORCE] + nom[N_HOVER_DEV_MPS2])) <= params[P_ACCEL_REJECT]:
             ok, _nis = eskf_update_gravity(
                 nom, cov, mfx, mfy, mfz, g, params[P_GRAV_MOTION_VAR], params[P_GATE_MOTION], False
             )
@@ -237,7 +239,7 @@ def eskf_epoch_updates(
             else:
                 nom[N_GRAV_REJECTED] += 1.0
     if n > 0.0:
-        follow_vertical_bias(nom, params, mfx, mfy, mfz, block_t)
+        follow_vertical_bias(nom, cov, params, mfx, mfy, mfz, block_t)
         mvx, mvy, mvz = nom[N_BLOCK_VEL] * inv_n, nom[N_BLOCK_VEL + 1] * inv_n, nom[N_BLOCK_VEL + 2] * inv_n
         rest_applied = status in (REST_ACCEPTED, REST_FORCED)
         eskf_flight_aiding(

@@ -67,7 +67,7 @@ N_TAKEOFFS, N_LANDINGS = 68, 69
 N_DRAG_ACCEPTED, N_DRAG_REJECTED, N_DRAG_REJECTED_S, N_VERT_UPDATES = 70, 71, 72, 73
 N_BLOCK_TURN_N = 74  # samples of the block that are turn-in-place candidates (CAND_TURN)
 N_TURN_ACCEPTED = 75  # accepted zero-velocity updates of turn-in-place blocks
-N_HOVER_DEV = 76  # the acceleration rejection's reference minus |f_static|: the vertical bias's drift, m/s^2
+N_HOVER_DEV_MPS2 = 76  # the acceleration rejection's reference - |f_static|: vertical bias drift, m/s^2
 NOM_SIZE = 77
 
 # --- covariance layers
@@ -96,7 +96,8 @@ P_GROUND_SWITCH_S = 41  # continuous motion that means take-off / accepted rest 
 P_TURN_ARM = 42  # largest distance of the IMU from a turn-in-place axis, m (velocity |w| r)
 P_HOVER_FORCE = 43  # |mean f| of the static period (bias along gravity included), m/s^2
 P_HOVER_TAU_S = 44  # time constant of the reference's mean of the world-vertical specific force, s
-PARAM_SIZE = 45
+P_HOVER_TILT_VAR = 45  # the reference follows while P's horizontal tilt variance is at most this, rad^2
+PARAM_SIZE = 46
 
 # --- rest candidate codes (the filter's input per sample)
 #: not a candidate; at rest (still: zero velocity, rate = bias, specific force = gravity); turning

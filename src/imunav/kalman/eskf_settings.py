@@ -38,6 +38,7 @@ from imunav.kalman.eskf_kernels import (
     P_HOLD_VAR,
     P_HOVER_FORCE,
     P_HOVER_TAU_S,
+    P_HOVER_TILT_VAR,
     P_STILL_FLOOR_VAR,
     P_TURN_ARM,
     P_USE_DRAG,
@@ -138,6 +139,10 @@ class EskfSettings:
         force (a vehicle cannot accelerate up or down for long: that mean is g plus the vertical
         bias). ``inf``: the fixed |f_static|. 60 s: on the simulated 1 h MEMS flight (accel bias
         drift 1e-4 m/s^2/s) the fixed reference let 6 of 20 seeds diverge (tilt RMSE 33-81 deg).
+    hover_tilt_std_rad : float
+        The reference follows only while the filter's horizontal tilt std (root of the sum of
+        both tilt variances) is at most this: 0.05 rad (2.9 deg), where a tilt error moves the
+        vertical it reads by g phi^2 / 2 = 0.012 m/s^2, an eighth of the rejection window.
     gravity_mps2 : float or None
         Gravity magnitude the filter uses: standard gravity by default (as PX4 EKF2 and Fusion
         assume), or a known local value. The static period's |mean f| - g is then a reading of
@@ -172,6 +177,7 @@ class EskfSettings:
     motion_gravity: bool = True
     accel_rejection_mps2: float = 0.1
     hover_tau_s: float = 60.0
+    hover_tilt_std_rad: float = 0.05
     gravity_mps2: float | None = STANDARD_GRAVITY_MPS2
     gravity_std_mps2: float = 0.02
     still_test: bool = True
@@ -233,6 +239,8 @@ class EskfSettings:
             math.isfinite(self.vertical_prior_mps) and self.vertical_prior_mps > 0.0
         ):
             raise SettingsError(f"vertical_prior_mps must be finite and > 0, got {self.vertical_prior_mps!r}")
+        if not (math.isfinite(self.hover_tilt_std_rad) and self.hover_tilt_std_rad > 0.0):
+            raise SettingsError(f"hover_tilt_std_rad must be finite and > 0, got {self.hover_tilt_std_rad!r}")
         if not self.hover_tau_s > 0.0:  # (inf: a fixed reference)
             raise SettingsError(f"hover_tau_s must be > 0 (inf: fixed), got {self.hover_tau_s!r}")
         if not (math.isfinite(self.ground_switch_s) and self.ground_switch_s > 0.0):
@@ -301,6 +309,7 @@ def params_array(settings: EskfSettings, calib: Calibration) -> FloatArray:
     p[P_GRAVITY] = gravity_of(calib, settings)
     p[P_HOVER_FORCE] = calib.gravity_mps2
     p[P_HOVER_TAU_S] = settings.hover_tau_s
+    p[P_HOVER_TILT_VAR] = settings.hover_tilt_std_rad**2
     p[P_GYRO_PSD] = settings.gyro_noise_radps_per_sqrt_hz**2
     p[P_ACCEL_PSD] = settings.accel_noise_mps2_per_sqrt_hz**2
     p[P_GYRO_RW_PSD] = settings.gyro_bias_rw_radps_per_sqrt_s**2
