@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml constraints.txt
 	@echo "imunav: installing dependencies into $(VENV) (one-time, ~1 min)..."
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt -e '.[dev]'
-	@echo "imunav: compiling the numba kernels once (5-12 min seen on a 2-core VM: one version per method, and for the Skog rest detectors; cached on disk for later runs)..."
+	@echo "imunav: compiling the numba kernels once (5-12 min seen on a 2-core VM: one version per method, and for the statistical rest detectors shoe/ared/mag/mbgtd; cached on disk for later runs)..."
 	$(BIN)/python -m imunav.warmup
 	touch $(STAMP)
 	@echo "imunav: setup done ($(VENV))"
