@@ -78,6 +78,7 @@ from imunav.kalman.eskf_kernels import (
     quat_to_matrix,
 )
 from imunav.kalman.eskf_updates import update3
+from imunav.kalman.gravity_motion import follow_hover
 
 
 @kernel(inline="always")
@@ -214,23 +215,19 @@ def follow_vertical_bias(
 ) -> None:
     """Move the acceleration rejection's reference with the accelerometer bias along the vertical.
 
-    A vehicle cannot accelerate up or down for long, so over a long window the mean of the
-    world-vertical specific force ``(rot_wb f)_z`` is g plus the bias along the vertical (no a^2 / 2g
-    term, unlike a mean of |f|); ``N_HOVER_DEV_MPS2`` is its exponential mean (time constant
-    ``P_HOVER_TAU_S``) less the static period's |f|. It follows only while the filter knows its tilt
-    (P's horizontal attitude variance at most ``P_HOVER_TILT_VAR``): a tilt error phi reads
-    (g + b) cos(phi), so following an unaided, drifting tilt would move the window away from |f|
-    for good. (Following only the blocks whose gravity look was accepted is not enough: a drift
-    that takes |f| to the window's edge then stops the following too.) With a fixed
-    reference a warming accelerometer leaves the window instead: simulated 1 h flight, MEMS drift
-    drawn per seed (std 1e-4 m/s^2/s per axis), gravity aiding then stopped and the tilt RMSE reached
-    33-81 deg on 6 of 20 seeds (``EskfSettings.hover_tau_s``).
+    :func:`imunav.kalman.gravity_motion.follow_hover` on the block-mean f rotated to the world
+    (time constant ``P_HOVER_TAU_S``), while P's horizontal attitude variance is at most
+    ``P_HOVER_TILT_VAR``.
     """
-    if cov[C_P, X_ATT, X_ATT] + cov[C_P, X_ATT + 1, X_ATT + 1] > params[P_HOVER_TILT_VAR]:
-        return
     _r0, _r1, _r2, _r3, _r4, _r5, r20, r21, r22 = quat_to_matrix(
         nom[N_QUAT], nom[N_QUAT + 1], nom[N_QUAT + 2], nom[N_QUAT + 3]
     )
-    fz_w = r20 * mfx + r21 * mfy + r22 * mfz  # row z of rot_wb times the block-mean f
-    alpha = min(1.0, fdiv(block_t, params[P_HOVER_TAU_S]))
-    nom[N_HOVER_DEV_MPS2] += alpha * (fz_w - params[P_HOVER_FORCE] - nom[N_HOVER_DEV_MPS2])
+    nom[N_HOVER_DEV_MPS2] = follow_hover(
+        nom[N_HOVER_DEV_MPS2],
+        r20 * mfx + r21 * mfy + r22 * mfz,  # row z of rot_wb times the block-mean f
+        params[P_HOVER_FORCE],
+        block_t,
+        params[P_HOVER_TAU_S],
+        cov[C_P, X_ATT, X_ATT] + cov[C_P, X_ATT + 1, X_ATT + 1],
+        params[P_HOVER_TILT_VAR],
+    )

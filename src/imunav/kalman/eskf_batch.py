@@ -97,6 +97,7 @@ from imunav.kalman.eskf_updates import (
     eskf_update_state,
     eskf_update_zero_velocity,
 )
+from imunav.kalman.gravity_motion import accel_accepted
 
 
 @kernel(inline="always")
@@ -223,21 +224,22 @@ def eskf_epoch_updates(
         nom[N_HOLD_ACTIVE] = 0.0
     # in the air with drag aiding, the horizontal specific force is drag, not a tilt of gravity
     drag_air = params[P_USE_DRAG] > 0.0 and nom[N_AIRBORNE] > 0.0
-    if motion_gravity and params[P_USE_MOTION_GRAVITY] > 0.0 and not drag_air:
-        # acceleration rejection against what the accelerometer read at rest, |g + b_u|, moved
-        # with the vertical bias (follow_vertical_bias), not against |f - b_a| and g: the bias
-        # estimate along the vertical wanders in flight (simulated 600 s flight, tilt RMSE median
-        # 1.34 deg against |g + b_u|, 2.40 against |f - b_a| and g, 1.59 against |f| and g,
-        # measured with the gravity-in-motion std of 0.5 m/s^2 of then)
-        fnorm = math.sqrt(mfx * mfx + mfy * mfy + mfz * mfz)
-        if abs(fnorm - (params[P_HOVER_FORCE] + nom[N_HOVER_DEV_MPS2])) <= params[P_ACCEL_REJECT]:
-            ok, _nis = eskf_update_gravity(
-                nom, cov, mfx, mfy, mfz, g, params[P_GRAV_MOTION_VAR], params[P_GATE_MOTION], False
-            )
-            if ok:
-                nom[N_GRAV_ACCEPTED] += 1.0
-            else:
-                nom[N_GRAV_REJECTED] += 1.0
+    # acceleration rejection against what the accelerometer read at rest, |g + b_u|, moved with
+    # the vertical bias (follow_vertical_bias), not against |f - b_a| and g: the bias estimate
+    # along the vertical wanders in flight (simulated 600 s flight, tilt RMSE median 1.34 deg
+    # against |g + b_u|, 2.40 against |f - b_a| and g, 1.59 against |f| and g, measured with the
+    # gravity-in-motion std of 0.5 m/s^2 of then)
+    aid_motion = motion_gravity and params[P_USE_MOTION_GRAVITY] > 0.0 and not drag_air
+    if aid_motion and accel_accepted(
+        mfx, mfy, mfz, params[P_HOVER_FORCE], nom[N_HOVER_DEV_MPS2], params[P_ACCEL_REJECT]
+    ):
+        ok, _nis = eskf_update_gravity(
+            nom, cov, mfx, mfy, mfz, g, params[P_GRAV_MOTION_VAR], params[P_GATE_MOTION], False
+        )
+        if ok:
+            nom[N_GRAV_ACCEPTED] += 1.0
+        else:
+            nom[N_GRAV_REJECTED] += 1.0
     if n > 0.0:
         follow_vertical_bias(nom, cov, params, mfx, mfy, mfz, block_t)
         mvx, mvy, mvz = nom[N_BLOCK_VEL] * inv_n, nom[N_BLOCK_VEL + 1] * inv_n, nom[N_BLOCK_VEL + 2] * inv_n
