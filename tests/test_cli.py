@@ -321,6 +321,20 @@ def test_run_prints_plausibility_warnings_in_the_summary(tmp_path: Path) -> None
     assert any("gravity measured" in w for w in json.loads((tmp_path / "s.json").read_text())["warnings"])
 
 
+def test_run_motion_gravity_option_is_used_and_said(tmp_path: Path) -> None:
+    """--motion-gravity turns the gyro filters' gravity aiding in motion on; the summary says so
+    and counts the looks (the sample flight moves, so some pass the |f| test)."""
+    proc = run("run", SAMPLE, "--method", "kf-zvc", "--motion-gravity", "--summary", tmp_path / "s.json")
+    assert proc.returncode == 0, proc.stderr
+    assert "in motion, the tilt from gravity when |f| is near g" in proc.stdout
+    summary = json.loads((tmp_path / "s.json").read_text())
+    assert "in motion, the tilt from gravity" in summary["aiding"]
+    assert summary["motion_gravity"]["accepted"] > 0
+    assert f"in motion  {summary['motion_gravity']['accepted']} samples taken as gravity" in proc.stdout
+    plain = run("run", SAMPLE, "--method", "kf-zvc")
+    assert "in motion" not in plain.stdout
+
+
 def test_run_detector_option_is_used_and_named(tmp_path: Path) -> None:
     proc = run("run", SAMPLE, "--detector", "shoe", "--summary", tmp_path / "s.json")
     assert proc.returncode == 0, proc.stderr

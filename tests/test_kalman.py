@@ -7,6 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from imunav.errors import SettingsError
 from imunav.kalman import (
     AccelKfSettings,
     GyroKfSettings,
@@ -14,7 +15,9 @@ from imunav.kalman import (
     accel_noise,
     gyro_filter,
     gyro_noise,
+    motion_gravity_counts,
 )
+from imunav.kalman.kernels import G_HOVER_DEV_MPS2
 from imunav.records import Calibration
 from oracles.kalman import accel_kf_reference, gyro_kf_reference
 
@@ -174,3 +177,141 @@ def test_large_steps_take_the_exact_sin_cos(rate_hz: float, turn: float, axis: i
     still = (t % 2.0) < 0.5
     tilt = rng.normal(0, 0.3, (n, 2))
     _gyro_vs_reference(t, rate, tilt, still, calib, GyroKfSettings())
+
+
+def _tilted_forces(rng: np.random.Generator, n: int, spread_mps2: float) -> np.ndarray:
+    """Specific forces near gravity (9.81 m/s^2, tilted up to ~0.3 rad) plus noise of ``spread_mps2``."""
+    roll = 0.2 * np.sin(np.linspace(0.0, 6.0, n)) + rng.normal(0, 0.05)
+    pitch = 0.15 * np.cos(np.linspace(0.0, 4.0, n)) + rng.normal(0, 0.05)
+    up_b = np.stack([-np.sin(pitch), np.sin(roll) * np.cos(pitch), np.cos(roll) * np.cos(pitch)], axis=1)
+    return 9.81 * up_b + rng.normal(0.0, spread_mps2, (n, 3))
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(2, 300),
+    jitter=st.floats(0.0, 0.5),
+    p_switch=st.floats(0.0, 0.3),
+    spread=st.sampled_from([0.02, 0.3, 3.0]),
+    reject=st.sampled_from([0.05, 0.3, 50.0]),
+    tilt_std=st.sampled_from([0.023, 0.3]),
+    gate_p=st.sampled_from([0.99, 0.3]),
+    hover_tau=st.sampled_from([60.0, 0.05, np.inf]),
+    hover_tilt=st.sampled_from([0.05, 1e-4, 1.0]),
+    use_updates=st.booleans(),
+)
+def test_gravity_aiding_in_motion_matches_the_reference(
+    seed: int,
+    n: int,
+    jitter: float,
+    p_switch: float,
+    spread: float,
+    reject: float,
+    tilt_std: float,
+    gate_p: float,
+    hover_tau: float,
+    hover_tilt: float,
+    use_updates: bool,
+) -> None:
+    """The kernel's rejection test, gate, update and hover reference against the numpy oracle.
+
+    The drawn spreads, windows and gates make every branch happen (accepted, refused by the
+    window, refused by the gate, the reference following or held); the comparison includes the
+    reference itself and the counts, which the angles alone would not pin down."""
+    calib, t, rate, tilt, still, _a = _random_case(seed, n, jitter, p_switch)
+    rate *= 0.1
+    f = _tilted_forces(np.random.default_rng(seed + 1), n, spread)
+    s = GyroKfSettings(
+        gamma=1e-6,
+        motion_gravity=True,
+        motion_tilt_std_rad=tilt_std,
+        accel_rejection_mps2=reject,
+        motion_gate_probability=gate_p,
+        hover_tau_s=hover_tau,
+        hover_tilt_std_rad=hover_tilt,
+    )
+    euler, bias, state = gyro_filter(t, rate, tilt, still, calib, s, use_updates=use_updates, accel_b=f)
+    r_meas, P0 = gyro_noise(calib, s)
+    diag: dict[str, float] = {}
+    euler_ref, bias_ref = gyro_kf_reference(
+        t, rate, tilt, still, use_updates=use_updates, tilt_from_gravity=True, gamma=s.gamma,
+        r_meas=r_meas, angle0=calib.euler0_rad, P0=P0, accel_b=f, motion=s,
+        force_mps2=calib.gravity_mps2, diag=diag,
+    )  # fmt: skip
+    np.testing.assert_allclose(euler, euler_ref, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(bias, bias_ref, rtol=0, atol=1e-9)
+    assert abs(state[G_HOVER_DEV_MPS2] - diag["hover_dev_mps2"]) <= 1e-9
+    assert motion_gravity_counts(state) == {"accepted": diag["accepted"], "rejected": diag["rejected"]}
+
+
+def test_gravity_aiding_in_motion_learns_the_bias_a_flight_never_rests_to_learn() -> None:
+    """A level body, never at rest, whose rates keep an uncorrected bias (1 and -2 mrad/s on roll
+    and pitch): without gravity aiding in motion the tilt drifts by bias x t (60 s: 0.06 and
+    0.12 rad); with it the filters learn the bias (their bias states) and hold the tilt. Accel
+    noise 0.02 m/s^2, 2 mrad of tilt per sample, 0.023 rad per second of looks: after 60 s the
+    tilt is held to a few 1e-4 rad (measured 7e-5) and the bias is learnt to about 1 % (measured
+    0.99 and 1.98 mrad/s); allowed 2 mrad and 10 %."""
+    rng = np.random.default_rng(5)
+    n, dt = 12_000, 0.005
+    t = np.arange(n) * dt
+    f = np.array([0.0, 0.0, 9.81]) + rng.normal(0.0, 0.02, (n, 3))
+    calib = Calibration(
+        start_s=0.0, stop_s=1.0, n_samples=200, gyro_bias_b_radps=np.zeros(3), gyro_var_b=np.full(3, 1e-6),
+        accel_mean_b_mps2=np.array([0.0, 0.0, 9.81]), accel_var_b=np.full(3, 4e-4), gravity_mps2=9.81,
+        euler0_rad=np.zeros(3),
+    )  # fmt: skip
+    still = np.zeros(n, dtype=bool)
+    rate, tilt = np.zeros((n, 3)), np.zeros((n, 2))
+    rate[:, 0], rate[:, 1] = 1e-3, -2e-3
+    aided, bias, state = gyro_filter(
+        t, rate, tilt, still, calib, GyroKfSettings(motion_gravity=True), use_updates=True, accel_b=f
+    )
+    free, _b, _s = gyro_filter(t, rate, tilt, still, calib, GyroKfSettings(), use_updates=True, accel_b=f)
+    np.testing.assert_allclose(free[-1, :2], [0.06, -0.12], rtol=0.01)
+    assert np.abs(aided[-1, :2]).max() < 2e-3
+    np.testing.assert_allclose(bias[-1, :2], [1e-3, -2e-3], rtol=0.1)
+    assert motion_gravity_counts(state) == {"accepted": n - 1, "rejected": 0}
+
+
+def test_gravity_aiding_in_motion_needs_the_forces() -> None:
+    calib, t, rate, tilt, still, _a = _random_case(1, 50, 0.0, 0.1)
+    with pytest.raises(SettingsError, match="accel_b"):
+        gyro_filter(t, rate, tilt, still, calib, GyroKfSettings(motion_gravity=True), use_updates=True)
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("motion_tilt_std_rad", 0.0),
+        ("motion_tilt_std_rad", np.nan),
+        ("accel_rejection_mps2", -1.0),
+        ("hover_tilt_std_rad", np.inf),
+        ("hover_tau_s", 0.0),
+        ("hover_tau_s", np.nan),
+        ("motion_gate_probability", 1.0),
+        ("motion_gate_probability", 0.0),
+    ],
+)
+def test_gravity_aiding_settings_are_validated(field: str, value: float) -> None:
+    with pytest.raises(SettingsError, match=field):
+        GyroKfSettings(**{field: value})  # type: ignore[arg-type]
+
+
+def test_gravity_aiding_in_motion_is_compiled_in_only_when_asked() -> None:
+    """The method token carries the switch (S_MOTION): the default loop has no such code, and a
+    method without the paper filters ignores the setting."""
+    from dataclasses import replace
+
+    from imunav.methods import get_method
+    from imunav.navbuffer import S_MOTION, method_token
+    from imunav.settings import NavSettings
+
+    def code(method: str, settings: NavSettings) -> int:
+        return method_token(get_method(method), settings).ndim - 1
+
+    aided = replace(NavSettings(), gyro_kf=GyroKfSettings(motion_gravity=True))
+    assert not code("kf-zvc", NavSettings()) & S_MOTION
+    assert code("kf-zvc", aided) & S_MOTION
+    assert code("kf", aided) & S_MOTION
+    assert not code("raw", aided) & S_MOTION

@@ -131,3 +131,21 @@ def test_an_unaided_wrong_tilt_does_not_move_the_reference_away() -> None:
         tilt_deg = float(np.degrees(np.sqrt(np.mean(np.arccos(np.clip(cos, -1.0, 1.0)) ** 2))))
         assert tilt_deg <= 3.0, (seed, tilt_deg)
         assert after.state.nom[N_GRAV_ACCEPTED] - accepted_before >= 100, seed
+
+
+def test_the_paper_filters_gravity_aiding_in_motion_bounds_a_flight_that_never_rests() -> None:
+    """``GyroKfSettings.motion_gravity`` (opt-in): the 600 s never-resting flight, MEMS errors,
+    seeds 0-3. Without it kf-zvc's tilt drifts with the gyro bias (measured 7.3-15.6 deg RMSE);
+    with it 2.5-3.6 deg (imufusion's AHRS on the 20 seeds: 6.01 median). Allowed: 4.5 deg and at
+    most half the unaided figure on every seed (the MEMS accelerometer's drift, which these
+    filters do not model, goes into the tilt: 0.1 m/s^2 is 0.6 deg)."""
+    check = long_flight_check(600.0)
+    aided = replace(NavSettings(), gyro_kf=replace(NavSettings().gyro_kf, motion_gravity=True))
+    for seed in range(4):
+        log, truth = simulate_case(check, seed)
+        with_looks = navigate(log, "kf-zvc", aided)
+        free = check.score(navigate(log, "kf-zvc"), truth)
+        score = check.score(with_looks, truth)
+        assert score <= 4.5, (seed, score)
+        assert score <= 0.5 * free, (seed, score, free)
+        assert with_looks.meta["motion_gravity"]["accepted"] > 10_000

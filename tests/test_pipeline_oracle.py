@@ -73,7 +73,12 @@ def nav_settings(draw: st.DrawFn) -> NavSettings:
         max_detrend_s=draw(st.sampled_from([20.0, 1.5, math.inf])),
         pose_accel_bias=draw(st.booleans()),
     )
-    gyro_kf = GyroKfSettings(tilt_source=draw(st.sampled_from(["gravity", "hold"])))
+    gyro_kf = GyroKfSettings(
+        tilt_source=draw(st.sampled_from(["gravity", "hold"])),
+        motion_gravity=draw(st.booleans()),
+        accel_rejection_mps2=draw(st.sampled_from([0.1, 3.0])),  # (3: most moving samples pass)
+        hover_tau_s=draw(st.sampled_from([60.0, 0.05])),
+    )
     return replace(s, stationary=stationary, zvc=zvc, gyro_kf=gyro_kf)
 
 
@@ -113,12 +118,17 @@ def _stream(nav: Navigator, log: ImuLog, seed: int) -> NavChunk:
     return NavChunk(*(np.concatenate(parts) for parts in zip(*chunks, strict=True)))
 
 
-@pytest.mark.parametrize("method", PAPER_METHODS)
-@pytest.mark.parametrize("mode", ["zupt", "literal"])
-def test_navigator_equals_the_causal_oracle(method: str, mode: str) -> None:
-    """The Navigator against the oracle directly (not only against navigate(causal=True))."""
+@pytest.mark.parametrize(
+    ("method", "mode", "motion"),
+    [(m, mode, False) for m in PAPER_METHODS for mode in ("zupt", "literal")]
+    + [("kf-zvc", "zupt", True), ("kf", "zupt", True)],
+)
+def test_navigator_equals_the_causal_oracle(method: str, mode: str, motion: bool) -> None:
+    """The Navigator against the oracle directly (not only against navigate(causal=True));
+    ``motion``: with the gyro filters' gravity aiding in motion (a wide window, so it acts)."""
     log = _log("200Hz-jitter")
-    s = replace(NavSettings(), zvc=ZvcSettings(mode=mode))  # type: ignore[arg-type]
+    gyro_kf = GyroKfSettings(motion_gravity=motion, accel_rejection_mps2=3.0)
+    s = replace(NavSettings(), zvc=ZvcSettings(mode=mode), gyro_kf=gyro_kf)  # type: ignore[arg-type]
     nav = Navigator(method, s)
     out = _stream(nav, log, 7)
     n_uncal = int((~out.calibrated).sum())

@@ -270,6 +270,13 @@ def add_preset_option(p: argparse.ArgumentParser) -> None:
         "(a change of f inside the window, Bebek et al.'s graph detector); all "
         "on the static noise (the suite runs its own settings)",
     )
+    p.add_argument(
+        "--motion-gravity",
+        action="store_true",
+        help="kf and kf-zvc only: also measure roll and pitch from gravity in motion when |f| is "
+        "near g (not in the paper; off by default; eskf has its own, EskfSettings.motion_gravity, on "
+        "by default)",
+    )
 
 
 def preset_settings(args: argparse.Namespace, log: Any) -> Any:
@@ -284,6 +291,8 @@ def preset_settings(args: argparse.Namespace, log: Any) -> Any:
     settings = get_preset(args.preset)
     if getattr(args, "detector", None) is not None:
         settings = replace(settings, stationary=replace(settings.stationary, detector=args.detector))
+    if getattr(args, "motion_gravity", False):
+        settings = replace(settings, gyro_kf=replace(settings.gyro_kf, motion_gravity=True))
     return settings
 
 

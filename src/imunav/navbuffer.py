@@ -37,6 +37,8 @@ NAV_SIZE = 40
 #: per method, with the stages the method does not run removed from the loop (and the bit
 #: ``stationary.S_ENERGY`` = 16 when the rest detector is one of Skog's).
 S_KALMAN, S_LOWPASS, S_LITERAL, S_ZVC = 1, 2, 4, 8
+#: The paper filters' gravity aiding in motion (``GyroKfSettings.motion_gravity``, opt-in).
+S_MOTION = 32
 
 
 def method_token(method: Method, settings: NavSettings, *, detector: bool = True) -> NDArray[np.float64]:
@@ -50,7 +52,9 @@ def method_token(method: Method, settings: NavSettings, *, detector: bool = True
         code += S_LITERAL
     if detector:
         code += detector_code(settings.stationary)  # Skog's rest statistics
-    assert code < 31, "a token has at most 31 dimensions (NumPy 1.x allows 32)"
+    if method.kalman and settings.gyro_kf.motion_gravity:
+        code += S_MOTION
+    assert code < 64, "a token has at most 64 dimensions (NumPy 2)"
     return np.empty((0,) * (1 + code))
 
 
@@ -59,6 +63,12 @@ def switches(token: NDArray[np.float64]) -> tuple[bool, bool, bool, bool]:
     """(kalman, lowpass, literal Alg. 2, ZVC) from the token's type: constants once compiled."""
     code = token.ndim - 1
     return (code & S_KALMAN) != 0, (code & S_LOWPASS) != 0, (code & S_LITERAL) != 0, (code & S_ZVC) != 0
+
+
+@kernel(inline="always")
+def motion_switch(token: NDArray[np.float64]) -> bool:
+    """Gravity aiding in motion in the gyro filters (``S_MOTION``): a constant once compiled."""
+    return ((token.ndim - 1) & S_MOTION) != 0
 
 
 #: The blocks of the navigation buffer, in order (``B_*`` index this tuple). The fixed-size

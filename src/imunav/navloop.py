@@ -26,8 +26,6 @@ from imunav.kalman.kernels import (
     G_BIAS,
     G_STARTED,
     G_T,
-    GP_GAMMA,
-    GP_R,
     GP_TILT,
     accel_step,
     gyro_step,
@@ -64,6 +62,7 @@ from imunav.navbuffer import (
     N_TN,
     N_TS,
     N_VOUT,
+    motion_switch,
     offsets,
     switches,
 )
@@ -107,7 +106,8 @@ def _sample(
     the current stationary run. The inputs returned are the rate and world acceleration the
     filters (or the integrator) used, before their own bias states.
 
-    Every switch and parameter is read into a local first, unconditionally: an array read only
+    Every switch and parameter of this body is read into a local first, unconditionally (the
+    gyro filters read theirs inside ``gyro_step``, under the compile-time ``kalman``): an array read only
     on some paths (``still and buf[on + ...]``) keeps numba from pruning the reference counting of
     every array inlined here, which costs two atomic operations per array per sample.
     """
@@ -119,11 +119,6 @@ def _sample(
     upd = still and zvc
     gravity = buf[on + N_GRAV]
     th = buf[on + N_DB_TH]
-    tilt_gravity = buf[ogp + GP_TILT] > 0.0
-    gamma = buf[ogp + GP_GAMMA]
-    rg0 = buf[ogp + GP_R]
-    rg1 = buf[ogp + GP_R + 1]
-    rg2 = buf[ogp + GP_R + 2]
     beta = buf[oap + AP_BETA]
     ra0 = buf[oap + AP_RPOS]
     ra1 = buf[oap + AP_RPOS + 1]
@@ -138,7 +133,7 @@ def _sample(
         t_prev = buf[ogs + G_T]
         # paper eq. (4)-(7): attitude
         sr, cr, sp, cp, sy, cy = gyro_step(
-            buf, ogs, t, p, q, r, upd, tilt_roll, tilt_pitch, tilt_gravity, gamma, rg0, rg1, rg2
+            buf, ogs, buf, ogp, t, p, q, r, f0, f1, f2, upd, tilt_roll, tilt_pitch, motion_switch(token)
         )
         # (read unconditionally: an array's last use on every path at one place lets numba prune
         # the reference counting of the inlined arguments)

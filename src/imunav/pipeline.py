@@ -37,7 +37,14 @@ from imunav.calibrate import calibrate
 from imunav.candidates import detector_windows, rest_candidates
 from imunav.errors import ImuNavWarning
 from imunav.gaps import end_at_gap
-from imunav.kalman import accel_params, gyro_params, initial_accel_state, initial_gyro_state
+from imunav.kalman import (
+    accel_params,
+    gyro_params,
+    initial_accel_state,
+    initial_gyro_state,
+    motion_gravity_counts,
+)
+from imunav.kalman.kernels import GYRO_STATE_SIZE
 from imunav.methods import DEFAULT_METHOD, Method, get_method, resolve_method
 from imunav.navbuffer import (
     N_CALHI,
@@ -47,6 +54,7 @@ from imunav.navbuffer import (
     N_MINLEN,
     N_MU0,
     NAV_SIZE,
+    O_GS,
     Blocks,
     method_token,
 )
@@ -54,7 +62,7 @@ from imunav.navloop import causal_kernel, offline_kernel
 from imunav.plausibility import plausibility_warnings
 from imunav.records import Calibration, ImuLog, Trajectory, hand_over
 from imunav.runs import longest_run_s, run_bounds, run_tilts
-from imunav.settings import NavSettings
+from imunav.settings import NavSettings, aiding_text
 from imunav.stationary import (
     detector_params,
     detector_state,
@@ -134,6 +142,7 @@ class _Outputs:
         self.still = np.empty(n, dtype=np.bool_)
         self.unaided_s = np.empty(n)
         self.pos_std_w = np.empty((n, 3))
+        self.gyro_s = np.zeros(GYRO_STATE_SIZE)  # the gyro filters' state after the pass
 
     def per_sample(self) -> tuple[FloatArray, ...]:
         """The output arrays in the order the kernels take them (after their inputs)."""
@@ -207,6 +216,7 @@ def _offline(
             tilts,
             *o.per_sample(),
         )
+        o.gyro_s = buf[O_GS : O_GS + GYRO_STATE_SIZE].copy()
         return o
 
     mu0_w = None
@@ -273,6 +283,7 @@ def run_causal(
     """The causal kernel over one chunk, with ``buf`` carried on (in place)."""
     o = _Outputs(t_s.size, intermediates)
     causal_kernel(token, buf, t_s, gyro_b, accel_b, o.still, *o.per_sample())
+    o.gyro_s = buf[O_GS : O_GS + GYRO_STATE_SIZE].copy()
     return o
 
 
@@ -286,6 +297,8 @@ def _trajectory(
     extra: dict[str, object],
 ) -> Trajectory:
     rate = accel_w = None
+    aided = m.kalman and s.gyro_kf.motion_gravity
+    motion = {"motion_gravity": motion_gravity_counts(o.gyro_s)} if aided else {}
     if o.kept:  # what the filters integrated, less their own bias states
         rate = hand_over(o.inputs[:, 0:3] - o.inputs[:, 6:9])
         accel_w = hand_over(o.inputs[:, 3:6] - o.inputs[:, 9:12])
@@ -304,22 +317,8 @@ def _trajectory(
         unaided_s=hand_over(o.unaided_s),
         valid=s.validity.valid(o.unaided_s),
         calibration=calib,
-        meta={**log.meta, **extra, "method": m.name, "causal": causal, "aiding": _aiding(m)},
+        meta={**log.meta, **extra, "method": m.name, "causal": causal, "aiding": aiding_text(m, s), **motion},
     )
-
-
-def _aiding(m: Method, s: NavSettings | None = None) -> str:
-    """What bounds the method's drift, for the summary."""
-    if m.eskf:
-        text = "error-state filter: gated rest updates (zero velocity and rate, gravity direction)"
-        if s is not None and s.eskf.drag is not None:
-            text += "; in the air, rotor drag (horizontal velocity in the rotor plane)"
-        if s is not None and s.eskf.vertical_prior_mps is not None:
-            text += f"; in the air, a vertical-speed prior ({s.eskf.vertical_prior_mps:g} m/s)"
-        return text
-    if m.zvc:
-        return "rest updates: zero velocity and the tilt from gravity while stationary"
-    return "none: inertial integration unaided since the end of calibration (drift grows without bound)"
 
 
 def _unaided(
@@ -404,7 +403,7 @@ def _eskf(
             **log.meta,
             "method": m.name,
             "causal": causal,
-            "aiding": _aiding(m, s),
+            "aiding": aiding_text(m, s),
             "rest_samples": counts,
             "eskf_updates": state.counters(),
             "final_accel_bias_b_mps2": res.accel_bias_b_mps2[-1].tolist(),  # checked by plausibility

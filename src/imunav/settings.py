@@ -16,7 +16,7 @@ from imunav.errors import SettingsError
 from imunav.gaps import MAX_GAP_PERIODS
 from imunav.kalman.eskf import EskfSettings
 from imunav.kalman.models import AccelKfSettings, GyroKfSettings
-from imunav.methods import get_method
+from imunav.methods import Method, get_method
 from imunav.plausibility import PlausibilitySettings
 from imunav.stationary import StationarySettings
 from imunav.strapdown import LpfSettings
@@ -89,3 +89,21 @@ class NavSettings:
             raise SettingsError(
                 f"max_gap_periods must be a number > 1 (median periods), got {self.max_gap_periods!r}"
             )
+
+
+def aiding_text(m: Method, s: NavSettings) -> str:
+    """What bounds the method's drift under these settings, for the summary."""
+    if m.eskf:
+        text = "error-state filter: gated rest updates (zero velocity and rate, gravity direction)"
+        if s.eskf.drag is not None:
+            text += "; in the air, rotor drag (horizontal velocity in the rotor plane)"
+        if s.eskf.vertical_prior_mps is not None:
+            text += f"; in the air, a vertical-speed prior ({s.eskf.vertical_prior_mps:g} m/s)"
+        return text
+    motion = m.kalman and s.gyro_kf.motion_gravity
+    if m.zvc:
+        text = "rest updates: zero velocity and the tilt from gravity while stationary"
+        return text + ("; in motion, the tilt from gravity when |f| is near g" if motion else "")
+    if motion:
+        return "gyro filters: the tilt from gravity when |f| is near g (no position or velocity aiding)"
+    return "none: inertial integration unaided since the end of calibration (drift grows without bound)"

@@ -22,6 +22,7 @@ def warm_up() -> float:
     """Compile the kernels; return the seconds it took."""
     from dataclasses import replace
 
+    from imunav.kalman import GyroKfSettings
     from imunav.methods import METHODS
     from imunav.pipeline import navigate
     from imunav.readers import read
@@ -40,13 +41,16 @@ def warm_up() -> float:
         write_euroc_imu(log, path)
         read(write_ros2_bag(log.slice(0, 50), Path(tmp) / "bag"))  # the sqlite3 bag kernels
         log = read(path)
-    _say("the navigation pipeline, every method offline and causal (the longest step, 3-10 min on 2 cores)")
+    _say("the navigation pipeline, every method offline and causal (the longest step, 3-25 min on 2 cores)")
     for name in METHODS:
         navigate(log, name)
         navigate(log, name, causal=True)
     literal = replace(NavSettings(), zvc=ZvcSettings(mode="literal"))
     navigate(log, "kf-zvc", literal, intermediates=True)
     navigate(log, "kf-zvc", literal, causal=True, intermediates=True)
+    aided = replace(NavSettings(), gyro_kf=GyroKfSettings(motion_gravity=True))  # --motion-gravity
+    navigate(log, "kf-zvc", aided)
+    navigate(log, "kf-zvc", aided, causal=True)
     _say("the statistical rest detectors (--detector shoe/ared/mag/mbgtd) for kf-zvc and eskf")
     skog = NavSettings(stationary=StationarySettings(detector="shoe"))
     for name in ("kf-zvc", "eskf"):

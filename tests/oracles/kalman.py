@@ -8,10 +8,11 @@ reports the kernels' speed as a ratio against these loops.
 from __future__ import annotations
 
 import numpy as np
+from scipy.stats import chi2
 
 from imunav._types import BoolArray, FloatArray
-from imunav.frames import body_rates_to_euler_rates, wrap_angle
-from imunav.kalman.models import accel_model, gyro_model
+from imunav.frames import body_rates_to_euler_rates, euler_to_matrix, level_from_specific_force, wrap_angle
+from imunav.kalman.models import GyroKfSettings, accel_model, gyro_model
 
 
 def gyro_kf_reference(
@@ -26,9 +27,20 @@ def gyro_kf_reference(
     r_meas: FloatArray,
     angle0: FloatArray,
     P0: FloatArray,
+    accel_b: FloatArray | None = None,
+    motion: GyroKfSettings | None = None,
+    force_mps2: float = 0.0,
+    diag: dict[str, float] | None = None,
 ) -> tuple[FloatArray, FloatArray]:
-    """Euler angles (n, 3) and bias states (n, 3) of the three gyro filters."""
+    """Euler angles (n, 3) and bias states (n, 3) of the three gyro filters.
+
+    With ``motion.motion_gravity``: gravity aiding in motion on ``accel_b`` against the static
+    |mean f| ``force_mps2``; ``diag`` then receives the hover reference's deviation and the
+    accepted / rejected counts."""
     n = t_s.size
+    aiding = motion is not None and motion.motion_gravity
+    gate = float(chi2.ppf(motion.motion_gate_probability, 2)) if aiding else 0.0
+    hover, accepted, rejected = 0.0, 0, 0
     x = [np.array([angle0[i], 0.0]) for i in range(3)]
     P = [P0[i].copy() for i in range(3)]
     held = np.zeros(3)
@@ -62,9 +74,32 @@ def gyro_kf_reference(
                 x[i] = x[i] + K * y
                 P[i] = (np.eye(2) - np.outer(K, C)) @ P[i]
             x[2][0] = wrap_angle(x[2][0])
+        if aiding and k > 0:
+            assert motion is not None
+            assert accel_b is not None
+            f = accel_b[k]
+            if not still and abs(np.linalg.norm(f) - (force_mps2 + hover)) <= motion.accel_rejection_mps2:
+                z = level_from_specific_force(f[None, :])[0]
+                r_m = motion.motion_tilt_std_rad**2 / dt
+                _A, _B, C = gyro_model(0.0)
+                y = [float(wrap_angle(z[i] - C @ x[i])) for i in range(2)]
+                S = [float(C @ P[i] @ C + r_m) for i in range(2)]
+                if y[0] ** 2 / S[0] + y[1] ** 2 / S[1] <= gate:
+                    for i in range(2):
+                        K = P[i] @ C / S[i]
+                        x[i] = x[i] + K * y[i]
+                        P[i] = (np.eye(2) - np.outer(K, C)) @ P[i]
+                    accepted += 1
+                else:
+                    rejected += 1
+            if P[0][0, 0] + P[1][0, 0] <= motion.hover_tilt_std_rad**2:
+                fz_w = float((euler_to_matrix(np.array([x[0][0], x[1][0], x[2][0]])) @ f)[2])
+                hover += min(1.0, dt / motion.hover_tau_s) * (fz_w - force_mps2 - hover)
         was_still = still
         euler[k] = [x[i][0] for i in range(3)]
         bias[k] = [x[i][1] for i in range(3)]
+    if diag is not None:
+        diag.update(hover_dev_mps2=hover, accepted=accepted, rejected=rejected)
     return euler, bias
 
 

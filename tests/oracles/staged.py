@@ -292,6 +292,9 @@ def navigate_oracle(
             r_meas=r_meas,
             angle0=calib.euler0_rad,
             P0=P0,
+            accel_b=accel,
+            motion=s.gyro_kf,
+            force_mps2=calib.gravity_mps2,
         )
     else:
         euler = integrate_attitude(t, rate_b, calib.euler0_rad)

@@ -34,6 +34,8 @@ def run_summary(log: ImuLog, traj: Trajectory) -> dict[str, Any]:
         out["aiding"] = traj.meta["aiding"]
     if traj.meta.get("detrending"):
         out["detrending"] = dict(traj.meta["detrending"])
+    if traj.meta.get("motion_gravity"):  # the paper filters' gravity aiding in motion (opt-in)
+        out["motion_gravity"] = dict(traj.meta["motion_gravity"])
     rest = traj.meta.get("rest_samples")
     if rest:  # eskf: what became of the detector's rest candidates
         out["rest_samples"] = dict(rest)
@@ -111,6 +113,12 @@ def format_summary(summary: dict[str, Any]) -> str:
                 if kept
                 else ""
             )
+        )
+    if "motion_gravity" in summary:
+        g = summary["motion_gravity"]
+        lines.append(
+            f"in motion  {g['accepted']} samples taken as gravity (|f| near g), "
+            f"{g['rejected']} refused by the innovation gate"
         )
     if "flight" in summary:
         f = summary["flight"]

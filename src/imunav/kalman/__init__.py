@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from imunav._types import BoolArray, FloatArray
+from imunav.errors import SettingsError
 from imunav.frames import euler_to_matrix
 from imunav.kalman.kernels import (
     A_BIAS,
@@ -21,14 +22,23 @@ from imunav.kalman.kernels import (
     AP_RPOS,
     AP_RZUPT,
     G_ANGLE,
+    G_MOTION_ACCEPTED,
+    G_MOTION_REJECTED,
     G_P,
+    GP_FORCE,
     GP_GAMMA,
+    GP_GATE,
+    GP_HOVER_TAU_S,
+    GP_HOVER_TILT_VAR,
+    GP_MOTION_VAR,
     GP_R,
+    GP_REJECT,
     GP_TILT,
     GYRO_PARAMS_SIZE,
     GYRO_STATE_SIZE,
     accel_kf_kernel,
     gyro_kf_kernel,
+    gyro_token,
 )
 from imunav.kalman.models import PAPER_BETA, AccelKfSettings, GyroKfSettings, accel_model, gyro_model
 from imunav.records import Calibration
@@ -47,6 +57,7 @@ __all__ = [
     "gyro_params",
     "initial_accel_state",
     "initial_gyro_state",
+    "motion_gravity_counts",
 ]
 
 
@@ -70,11 +81,24 @@ def accel_noise(calib: Calibration, settings: AccelKfSettings) -> tuple[FloatArr
 
 def gyro_params(calib: Calibration, settings: GyroKfSettings) -> FloatArray:
     """The gyro filters' parameter array (layout ``GP_*`` of :mod:`imunav.kalman.kernels`)."""
+    from scipy.stats import chi2  # (as the error-state filter's gates; imported when used)
+
     gp = np.zeros(GYRO_PARAMS_SIZE)
     gp[GP_TILT] = 1.0 if settings.tilt_source == "gravity" else 0.0
     gp[GP_GAMMA] = settings.gamma
     gp[GP_R : GP_R + 3] = gyro_noise(calib, settings)[0]
+    gp[GP_MOTION_VAR] = settings.motion_tilt_std_rad**2
+    gp[GP_REJECT] = settings.accel_rejection_mps2
+    gp[GP_GATE] = float(chi2.ppf(settings.motion_gate_probability, 2))
+    gp[GP_FORCE] = calib.gravity_mps2  # the static period's |mean f|
+    gp[GP_HOVER_TAU_S] = settings.hover_tau_s
+    gp[GP_HOVER_TILT_VAR] = settings.hover_tilt_std_rad**2
     return gp
+
+
+def motion_gravity_counts(state: FloatArray) -> dict[str, int]:
+    """Gravity looks in motion the gyro filters accepted and the gate refused (a gyro state array)."""
+    return {"accepted": int(state[G_MOTION_ACCEPTED]), "rejected": int(state[G_MOTION_REJECTED])}
 
 
 def accel_params(calib: Calibration, settings: AccelKfSettings) -> FloatArray:
@@ -116,22 +140,28 @@ def gyro_filter(
     *,
     use_updates: bool,
     state: FloatArray | None = None,
+    accel_b: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Run the three gyro filters; return Euler angles (n, 3), bias states (n, 3), final state."""
+    """Run the three gyro filters; return Euler angles (n, 3), bias states (n, 3), final state.
+
+    ``accel_b`` (n, 3), the specific forces, is needed with ``settings.motion_gravity``."""
     n = t_s.size
+    if accel_b is None:
+        if settings.motion_gravity:
+            raise SettingsError("motion_gravity needs the specific forces (accel_b)")
+        accel_b = np.zeros((n, 3))
     st = initial_gyro_state(calib, settings) if state is None else state.copy()
-    r_meas, _P0 = gyro_noise(calib, settings)
     euler = np.empty((n, 3))
     bias = np.empty((n, 3))
     gyro_kf_kernel(
+        gyro_token(settings.motion_gravity),
         np.ascontiguousarray(t_s),
         np.ascontiguousarray(rate_b),
+        np.ascontiguousarray(accel_b, dtype=np.float64),
         np.ascontiguousarray(tilt_meas),
         np.ascontiguousarray(stationary),
         use_updates,
-        settings.tilt_source == "gravity",
-        settings.gamma,
-        r_meas,
+        gyro_params(calib, settings),
         st,
         euler,
         bias,

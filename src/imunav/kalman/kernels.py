@@ -9,7 +9,8 @@ implementation of the filters' maths; the loops below, the fused navigation kern
 
 State layouts (indices into the state array; the parameter layouts GP_*, AP_* below):
 
-gyro  : t_prev, started, was_stationary, angle[3], bias[3], P[3 x (p00, p01, p11)], held[3]
+gyro  : t_prev, started, was_stationary, angle[3], bias[3], P[3 x (p00, p01, p11)], held[3],
+        hover reference deviation, gravity looks in motion accepted / refused by the gate
 accel : t_prev, started, was_stationary, pos[3], vel[3], bias[3], P[3 x (6 upper-triangular)], held[3]
 """
 
@@ -21,19 +22,26 @@ import numpy as np
 from numpy.typing import NDArray
 
 from imunav._numba import fdiv, kernel
+from imunav.frames import level_roll_pitch
+from imunav.kalman.gravity_motion import accel_accepted, follow_hover
 
 G_T, G_STARTED, G_WAS_STILL = 0, 1, 2
 G_ANGLE, G_BIAS, G_P, G_HELD = 3, 6, 9, 18
-GYRO_STATE_SIZE = 21
+G_HOVER_DEV_MPS2, G_MOTION_ACCEPTED, G_MOTION_REJECTED = 21, 22, 23
+GYRO_STATE_SIZE = 24
 
 A_T, A_STARTED, A_WAS_STILL = 0, 1, 2
 A_POS, A_VEL, A_BIAS, A_P, A_HELD = 3, 6, 9, 12, 30
 ACCEL_STATE_SIZE = 33
 
-#: Parameter layouts: gyro (tilt measured from gravity (1) or held (0), gamma, R of eq. 7 per axis);
-#: accelerometer (beta, R of eq. 11 per world axis, R of the zero-velocity measurement).
+#: Parameter layouts: gyro (tilt measured from gravity (1) or held (0), gamma, R of eq. 7 per axis;
+#: gravity aiding in motion, switched on by the caller's token: the tilt looks' variance times 1 s
+#: (rad^2 s), the rejection limit, the gate (chi-square, 2 dof), the static |mean f|, the hover
+#: reference's time constant and tilt-variance limit); accelerometer (beta, R of eq. 11 per world
+#: axis, R of the zero-velocity measurement).
 GP_TILT, GP_GAMMA, GP_R = 0, 1, 2
-GYRO_PARAMS_SIZE = 5
+GP_MOTION_VAR, GP_REJECT, GP_GATE, GP_FORCE, GP_HOVER_TAU_S, GP_HOVER_TILT_VAR = 5, 6, 7, 8, 9, 10
+GYRO_PARAMS_SIZE = 11
 AP_BETA, AP_RPOS, AP_RZUPT = 0, 1, 4
 ACCEL_PARAMS_SIZE = 5
 
@@ -80,37 +88,104 @@ def _gyro_update(
     return angle + k0 * y, bias + k1 * y, (1.0 - k0) * p00, (1.0 - k0) * p01, p11 - k1 * p01
 
 
+@kernel
+def _motion_gravity(
+    still: bool,
+    dt: float,
+    f0: float,
+    f1: float,
+    f2: float,
+    a0: float,
+    b0: float,
+    p00x: float,
+    p01x: float,
+    p11x: float,
+    a1: float,
+    b1: float,
+    p00y: float,
+    p01y: float,
+    p11y: float,
+    hover: float,
+    n_accepted: float,
+    n_rejected: float,
+    motion_var: float,
+    reject: float,
+    gate: float,
+    force: float,
+    hover_tau: float,
+    hover_tilt_var: float,
+) -> tuple[float, float, float, float, float, float, float, float, float, float, float, float, float]:
+    """Roll and pitch filters after one sample of gravity aiding in motion (see :func:`gyro_step`).
+
+    A moving sample whose |f| passes the rejection test measures roll and pitch (eq. 5) with R =
+    ``motion_var`` / dt, if the two innovations pass the chi-square gate; the hover reference then
+    follows the world-vertical f. Returns (roll: angle, bias, P), (pitch: the same), the reference's
+    deviation and the accepted / refused counts. (Not inlined: compiled once; only the kernels whose
+    token asks for gravity aiding in motion call it.)
+    """
+    if not still and accel_accepted(f0, f1, f2, force, hover, reject):
+        z0, z1 = level_roll_pitch(f0, f1, f2)
+        rm = fdiv(motion_var, dt)  # one look of motion_var per second
+        y0 = _wrap(z0 - a0)
+        y1 = _wrap(z1 - a1)
+        if fdiv(y0 * y0, p00x + rm) + fdiv(y1 * y1, p00y + rm) <= gate:
+            a0, b0, p00x, p01x, p11x = _gyro_update(a0, b0, p00x, p01x, p11x, z0, rm)
+            a1, b1, p00y, p01y, p11y = _gyro_update(a1, b1, p00y, p01y, p11y, z1, rm)
+            n_accepted += 1.0
+        else:
+            n_rejected += 1.0
+    # the world-vertical f: row z of rot_wb = Rz Ry Rx, (-sin p, cos p sin r, cos p cos r)
+    c1 = math.cos(a1)
+    fz_w = -math.sin(a1) * f0 + c1 * math.sin(a0) * f1 + c1 * math.cos(a0) * f2
+    hover = follow_hover(hover, fz_w, force, dt, hover_tau, p00x + p00y, hover_tilt_var)
+    return a0, b0, p00x, p01x, p11x, a1, b1, p00y, p01y, p11y, hover, n_accepted, n_rejected
+
+
 @kernel(inline="always")
 def gyro_step(
     state: NDArray[np.float64],
     o: int,
+    gp: NDArray[np.float64],
+    po: int,
     t: float,
     p: float,
     q: float,
     r: float,
+    f0: float,
+    f1: float,
+    f2: float,
     still: bool,
     tilt_roll: float,
     tilt_pitch: float,
-    tilt_from_gravity: bool,
-    gamma: float,
-    r0: float,
-    r1: float,
-    r2: float,
+    motion: bool,
 ) -> tuple[float, float, float, float, float, float]:
     """One sample of the three gyro filters (paper eq. 4-7), in place on ``state``.
 
-    ``(p, q, r)`` is the calibrated body rate of the sample, rad/s; ``still`` says whether the
-    stationary measurement is applied; ``tilt_roll``, ``tilt_pitch`` are the gravity direction's
-    roll and pitch (used only when ``still and tilt_from_gravity``); ``r0..r2`` are R of eq. (7).
+    ``(p, q, r)`` is the calibrated body rate of the sample, rad/s; ``(f0, f1, f2)`` its specific
+    force, m/s^2 (read only with gravity aiding in motion); ``still`` says whether the stationary
+    measurement is applied; ``tilt_roll``, ``tilt_pitch`` are the gravity direction's roll and
+    pitch (used only when still and the parameters say the tilt is measured from gravity).
+    ``gp[po:]`` are the parameters (``GP_*``).
 
     Returns sin(roll), cos(roll), sin(pitch), cos(pitch), sin(yaw), cos(yaw) of the angles
     *before* the step (those of the previous sample; all zero on the first sample, which only
     initialises).
 
+    With ``motion`` (a compile-time constant of the caller's token, so the default loop does not
+    carry it), a moving sample whose |f| passes the acceleration rejection test
+    (:mod:`imunav.kalman.gravity_motion`) is a measurement of roll and pitch (eq. 5, the gravity
+    direction of that one sample): :func:`_motion_gravity`.
+
     The state is read into locals first and written back last, with only scalar code between:
     numba then prunes the reference counting of the inlined array argument (a per-sample atomic
-    increment/decrement pair and an opaque call that forces every value through memory).
+    increment/decrement pair and an opaque call that forces every value through memory). Only the
+    opt-in motion block, compiled in with ``motion`` alone, reads and writes its own slots between.
     """
+    tilt_from_gravity = gp[po + GP_TILT] > 0.0
+    gamma = gp[po + GP_GAMMA]
+    r0 = gp[po + GP_R]
+    r1 = gp[po + GP_R + 1]
+    r2 = gp[po + GP_R + 2]
     t_prev = state[o + G_T]
     started = state[o + G_STARTED] > 0.0
     was_still = state[o + G_WAS_STILL] > 0.0
@@ -127,6 +202,7 @@ def gyro_step(
     h1 = state[o + G_HELD + 1]
     h2 = state[o + G_HELD + 2]
     sr = cr = sp = cp = sy = cy = 0.0
+    dt = 0.0
     if started:
         dt = t - t_prev
         sr, cr, sp, cp = math.sin(a0), math.cos(a0), math.sin(a1), math.cos(a1)
@@ -152,6 +228,16 @@ def gyro_step(
         a1, b1, p00y, p01y, p11y = _gyro_update(a1, b1, p00y, p01y, p11y, z1, r1)
         a2, b2, p00z, p01z, p11z = _gyro_update(a2, b2, p00z, p01z, p11z, h2, r2)
         a2 = _wrap(a2)
+    if motion and started:  # (not in the paper) gravity aiding in motion, with rejection and gate
+        a0, b0, p00x, p01x, p11x, a1, b1, p00y, p01y, p11y, hover, n_accepted, n_rejected = _motion_gravity(
+            still, dt, f0, f1, f2, a0, b0, p00x, p01x, p11x, a1, b1, p00y, p01y, p11y,
+            state[o + G_HOVER_DEV_MPS2], state[o + G_MOTION_ACCEPTED], state[o + G_MOTION_REJECTED],
+            gp[po + GP_MOTION_VAR], gp[po + GP_REJECT], gp[po + GP_GATE], gp[po + GP_FORCE],
+            gp[po + GP_HOVER_TAU_S], gp[po + GP_HOVER_TILT_VAR],
+        )  # fmt: skip
+        state[o + G_HOVER_DEV_MPS2] = hover
+        state[o + G_MOTION_ACCEPTED] = n_accepted
+        state[o + G_MOTION_REJECTED] = n_rejected
     state[o + G_T] = t
     state[o + G_STARTED] = 1.0
     state[o + G_WAS_STILL] = 1.0 if still else 0.0
@@ -172,14 +258,14 @@ def gyro_step(
 
 @kernel
 def gyro_kf_kernel(
+    token: NDArray[np.float64],
     t_s: NDArray[np.float64],
     rate_b: NDArray[np.float64],
+    accel_b: NDArray[np.float64],
     tilt_meas: NDArray[np.float64],
     stationary: NDArray[np.bool_],
     use_updates: bool,
-    tilt_from_gravity: bool,
-    gamma: float,
-    r_meas: NDArray[np.float64],
+    params: NDArray[np.float64],
     state: NDArray[np.float64],
     euler_out: NDArray[np.float64],
     bias_out: NDArray[np.float64],
@@ -187,32 +273,43 @@ def gyro_kf_kernel(
     """Gyro filters of paper eq. (4)-(7) on the three Euler axes, sample by sample.
 
     ``rate_b`` (n, 3) are calibrated body rates; the filter input u is their Euler-angle rate
-    (midpoint rule), so the per-axis model stays right when several axes turn. ``tilt_meas``
-    (n, 2) are the roll, pitch of the gravity direction, used while stationary when
-    ``tilt_from_gravity``. ``state`` is updated in place; outputs are written per sample.
+    (midpoint rule), so the per-axis model stays right when several axes turn. ``accel_b`` (n, 3)
+    the specific forces (read only with gravity aiding in motion). ``tilt_meas`` (n, 2) are the
+    roll, pitch of the gravity direction, used while stationary when the parameters (``GP_*``)
+    say so. ``token``: zero-size, with 2 dimensions for gravity aiding in motion (1: without; a
+    compile-time switch, :func:`gyro_token`). ``state`` is updated in place; outputs are written
+    per sample.
     """
+    motion = token.ndim > 1
     n = t_s.shape[0]
     for k in range(n):
         still = use_updates and stationary[k]
         gyro_step(
             state,
             0,
+            params,
+            0,
             t_s[k],
             rate_b[k, 0],
             rate_b[k, 1],
             rate_b[k, 2],
+            accel_b[k, 0],
+            accel_b[k, 1],
+            accel_b[k, 2],
             still,
             tilt_meas[k, 0],
             tilt_meas[k, 1],
-            tilt_from_gravity,
-            gamma,
-            r_meas[0],
-            r_meas[1],
-            r_meas[2],
+            motion,
         )
         for i in range(3):
             euler_out[k, i] = state[G_ANGLE + i]
             bias_out[k, i] = state[G_BIAS + i]
+
+
+def gyro_token(motion_gravity: bool) -> NDArray[np.float64]:
+    """The zero-size array whose number of dimensions switches :func:`gyro_kf_kernel`'s gravity
+    aiding in motion on (2) or off (1): numba compiles each version once."""
+    return np.empty((0,) * (1 + int(motion_gravity)))
 
 
 @kernel(inline="always")

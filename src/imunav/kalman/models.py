@@ -22,6 +22,7 @@ velocity (ZVC). While moving both filters only predict.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -48,11 +49,33 @@ class GyroKfSettings:
         What roll and pitch are measured against while stationary: the gravity direction of the
         window-mean specific force, or the angle held since the stationary period began.
         Yaw is always held (nothing else observes it).
+    motion_gravity : bool
+        Not in the paper, off by default: in motion too, measure roll and pitch (eq. 5) from the
+        sample's specific force when it passes the acceleration rejection test and the
+        innovation gate (:mod:`imunav.kalman.gravity_motion`; the error-state filter does the
+        same on block means). Without it a flight that never rests tilts freely with the gyro
+        bias (simulated 1 h flight: tilt RMSE 73 deg).
+    motion_tilt_std_rad : float
+        Std of those tilt looks as one independent look per second: each sample's R is
+        ``motion_tilt_std_rad^2 * (1 s / dt)``, whatever the rate. 0.023 rad: the error-state
+        filter's gravity-in-motion std (1.0 m/s^2 per 0.05 s block, 0.10 rad) per second; it
+        has to cover the horizontal acceleration that passes the rejection test.
+    accel_rejection_mps2, motion_gate_probability, hover_tau_s, hover_tilt_std_rad : float
+        As :class:`~imunav.kalman.eskf_settings.EskfSettings` (the same defaults): the
+        rejection window around the hover reference, the chi-square probability (2 dof) of the
+        innovation gate, the reference's time constant (``inf``: fixed) and the tilt std up to
+        which it follows (here the root of the roll and pitch angle variances).
     """
 
     gamma: float = 1e-9
     r_factor: float = 1.0
     tilt_source: Literal["gravity", "hold"] = "gravity"
+    motion_gravity: bool = False
+    motion_tilt_std_rad: float = 0.023
+    accel_rejection_mps2: float = 0.1
+    motion_gate_probability: float = 0.99
+    hover_tau_s: float = 60.0
+    hover_tilt_std_rad: float = 0.05
 
     def __post_init__(self) -> None:
         if not self.gamma >= 0:
@@ -61,6 +84,16 @@ class GyroKfSettings:
             raise SettingsError(f"r_factor must be > 0, got {self.r_factor}")
         if self.tilt_source not in ("gravity", "hold"):
             raise SettingsError(f"tilt_source must be 'gravity' or 'hold', got {self.tilt_source!r}")
+        for name in ("motion_tilt_std_rad", "accel_rejection_mps2", "hover_tilt_std_rad"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise SettingsError(f"{name} must be finite and > 0, got {value!r}")
+        if not 0.0 < self.motion_gate_probability < 1.0:
+            raise SettingsError(
+                f"motion_gate_probability must be in (0, 1), got {self.motion_gate_probability!r}"
+            )
+        if not self.hover_tau_s > 0.0:  # (inf: a fixed reference)
+            raise SettingsError(f"hover_tau_s must be > 0 (inf: fixed), got {self.hover_tau_s!r}")
 
 
 @dataclass(frozen=True)
