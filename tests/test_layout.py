@@ -226,3 +226,19 @@ def test_import_imunav_stays_light(loaded: set[str], heavy: str) -> None:
     assert "imunav.pipeline" in loaded  # the import worked and brought the core in
     hits = sorted(m for m in loaded if m == heavy or m.startswith(heavy + "."))
     assert not hits, f"`import imunav` loads {hits[:5]}"
+
+
+def test_every_navsettings_field_type_is_exported() -> None:
+    """A NavSettings can be built from ``imunav`` alone: each of its settings records is exported
+    (issue 8's public API; ``EskfSettings``, ``ValiditySettings`` and ``PlausibilitySettings`` were not)."""
+    import dataclasses
+
+    import imunav
+
+    missing = []
+    for f in dataclasses.fields(imunav.NavSettings):
+        kind = type(getattr(imunav.NavSettings(), f.name))
+        if dataclasses.is_dataclass(kind) and getattr(imunav, kind.__name__, None) is not kind:
+            missing.append(kind.__name__)
+    assert not missing, f"NavSettings fields whose type `imunav` does not export: {missing}"
+    assert set(imunav.__all__) <= set(dir(imunav))

@@ -143,6 +143,12 @@ def test_navigator_equals_the_causal_oracle(method: str, mode: str, motion: bool
     for field in ("pos_w_m", "vel_w_mps", "euler_rad"):
         got = np.concatenate((getattr(back, field), getattr(out, field)[n_uncal:]))
         np.testing.assert_allclose(got, getattr(want, field), rtol=0, atol=ATOL, err_msg=field)
+    # the Navigator reports the gravity looks it took in motion, as the batch meta does
+    batch = navigate(log, method, s, causal=True, calibration=nav.calibration)
+    assert nav.motion_gravity == batch.meta.get("motion_gravity")
+    if motion:
+        assert nav.motion_gravity is not None
+        assert nav.motion_gravity["accepted"] > 0
 
 
 def test_chunks_equal_one_call_bit_for_bit() -> None:

@@ -23,11 +23,13 @@ Time
 Public API
 ----------
 ``read(path)`` -> :class:`ImuLog`; ``calibrate(log)`` -> :class:`Calibration`;
-``navigate(log, method="kf-zvc", settings=NavSettings(...))`` -> :class:`Trajectory`;
+``navigate(log, method="auto", settings=NavSettings(...))`` -> :class:`Trajectory` (``"auto"`` runs
+``NavSettings.default_method``, the error-state filter ``eskf``; ``"kf-zvc"`` is the paper's method);
 ``write(traj, path)``; ``simulate(...)``; ``evaluate(traj, truth)``; ``Navigator`` (streaming).
 The settings of every stage (``StaticSettings``, ``StationarySettings``, ``GyroKfSettings``,
-``AccelKfSettings``, ``ZvcSettings``, ``LpfSettings``) and the named ``PRESETS`` build a
-:class:`NavSettings`. The package layout is in ``docs/architecture.md``.
+``AccelKfSettings``, ``ZvcSettings``, ``LpfSettings``, ``EskfSettings``, ``ValiditySettings``,
+``PlausibilitySettings``) and the named ``PRESETS`` build a :class:`NavSettings`. The package
+layout is in ``docs/architecture.md``.
 """
 
 from __future__ import annotations
@@ -50,11 +52,14 @@ from imunav.readers import read, read_truth
 from imunav.records import Calibration, GroundTruth, ImuLog, Trajectory
 from imunav.settings import (
     AccelKfSettings,
+    EskfSettings,
     GyroKfSettings,
     LpfSettings,
     NavSettings,
+    PlausibilitySettings,
     StaticSettings,
     StationarySettings,
+    ValiditySettings,
     ZvcSettings,
 )
 from imunav.sim import SensorErrors, simulate
@@ -68,6 +73,7 @@ __all__ = [
     "AccelKfSettings",
     "Calibration",
     "CalibrationError",
+    "EskfSettings",
     "EvaluationError",
     "EvaluationReport",
     "GroundTruth",
@@ -78,6 +84,7 @@ __all__ = [
     "LpfSettings",
     "NavSettings",
     "Navigator",
+    "PlausibilitySettings",
     "ReaderError",
     "RecordError",
     "SensorErrors",
@@ -86,6 +93,7 @@ __all__ = [
     "StationarySettings",
     "Trajectory",
     "UnitsError",
+    "ValiditySettings",
     "ZvcSettings",
     "__version__",
     "calibrate",

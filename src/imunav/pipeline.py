@@ -47,6 +47,7 @@ from imunav.kalman import (
 from imunav.kalman.kernels import GYRO_STATE_SIZE
 from imunav.methods import DEFAULT_METHOD, Method, get_method, resolve_method
 from imunav.navbuffer import (
+    B_GS,
     N_CALHI,
     N_DB_TH,
     N_GRAV,
@@ -54,8 +55,8 @@ from imunav.navbuffer import (
     N_MINLEN,
     N_MU0,
     NAV_SIZE,
-    O_GS,
     Blocks,
+    block,
     method_token,
 )
 from imunav.navloop import causal_kernel, offline_kernel
@@ -216,7 +217,7 @@ def _offline(
             tilts,
             *o.per_sample(),
         )
-        o.gyro_s = buf[O_GS : O_GS + GYRO_STATE_SIZE].copy()
+        o.gyro_s = block(buf, B_GS).copy()
         return o
 
     mu0_w = None
@@ -283,7 +284,7 @@ def run_causal(
     """The causal kernel over one chunk, with ``buf`` carried on (in place)."""
     o = _Outputs(t_s.size, intermediates)
     causal_kernel(token, buf, t_s, gyro_b, accel_b, o.still, *o.per_sample())
-    o.gyro_s = buf[O_GS : O_GS + GYRO_STATE_SIZE].copy()
+    o.gyro_s = block(buf, B_GS).copy()
     return o
 
 

@@ -48,6 +48,7 @@ from imunav._types import FloatArray
 from imunav.calibrate import StaticSettings, calibrate, find_static_period
 from imunav.errors import RecordError, SettingsError
 from imunav.eskf_stream import EskfStream
+from imunav.kalman import motion_gravity_counts
 from imunav.methods import DEFAULT_METHOD, get_method, resolve_method
 from imunav.navstate import NavChunk, NavState, concat_chunks, part_chunk, state_of, uncalibrated_chunk
 from imunav.records import Calibration, ImuLog
@@ -175,6 +176,15 @@ class Navigator:
     def gaps(self) -> list[tuple[float, float]]:
         """``(t_before_s, t_after_s)`` of every gap so far; each started a new segment."""
         return list(self._gaps)
+
+    @property
+    def motion_gravity(self) -> dict[str, int] | None:
+        """Gravity looks in motion the gyro filters accepted and the gate refused in the current
+        segment (``GyroKfSettings.motion_gravity``, kf methods; as ``Trajectory.meta["motion_gravity"]``);
+        None when the option is off, for other methods, or until calibrated."""
+        if self._state is None or not (self._method.kalman and self._settings.gyro_kf.motion_gravity):
+            return None
+        return motion_gravity_counts(navbuffer.block(self._state, navbuffer.B_GS))
 
     def backfill(self) -> NavChunk | None:
         """Outputs of the current segment's samples returned uncalibrated (None until calibrated)."""

@@ -52,6 +52,12 @@ from imunav.kalman.eskf_kernels import (
     P_ZUPT_VAR,
     PARAM_SIZE,
 )
+from imunav.kalman.gravity_motion import (
+    ACCEL_REJECTION_MPS2,
+    HOVER_TAU_S,
+    HOVER_TILT_STD_RAD,
+    MOTION_GATE_PROBABILITY,
+)
 from imunav.records import Calibration, FloatArray
 
 __all__ = ["EskfSettings", "gravity_of", "params_array", "settings_from_calibration", "settings_from_kalibr"]
@@ -169,15 +175,15 @@ class EskfSettings:
     position_hold_std_m: float = 0.002
     gate_probability: float = 0.999
     aux_gate_probability: float = 0.9999
-    motion_gate_probability: float = 0.99
+    motion_gate_probability: float = MOTION_GATE_PROBABILITY
     rest_force_after_s: float = 1.0
     cov_period_s: float = 0.05
     zero_rate: bool = True
     rest_gravity: bool = True
     motion_gravity: bool = True
-    accel_rejection_mps2: float = 0.1
-    hover_tau_s: float = 60.0
-    hover_tilt_std_rad: float = 0.05
+    accel_rejection_mps2: float = ACCEL_REJECTION_MPS2
+    hover_tau_s: float = HOVER_TAU_S
+    hover_tilt_std_rad: float = HOVER_TILT_STD_RAD
     gravity_mps2: float | None = STANDARD_GRAVITY_MPS2
     gravity_std_mps2: float = 0.02
     still_test: bool = True

@@ -22,6 +22,15 @@ import math
 
 from imunav._numba import fdiv, kernel
 
+#: The defaults both filters' settings take (one place, so they cannot drift apart): the rejection
+#: window around the reference, m/s^2 (a horizontal acceleration a changes |f| by about a^2 / 2g,
+#: so 0.1 lets a through up to 1.4 m/s^2); the chi-square probability of the look's gate; the
+#: reference's time constant, s, and the tilt std up to which it follows, rad (module docstring).
+ACCEL_REJECTION_MPS2 = 0.1
+MOTION_GATE_PROBABILITY = 0.99
+HOVER_TAU_S = 60.0
+HOVER_TILT_STD_RAD = 0.05
+
 
 @kernel(inline="always")
 def accel_accepted(

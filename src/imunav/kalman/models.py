@@ -29,6 +29,12 @@ from typing import Literal
 import numpy as np
 
 from imunav.errors import SettingsError
+from imunav.kalman.gravity_motion import (
+    ACCEL_REJECTION_MPS2,
+    HOVER_TAU_S,
+    HOVER_TILT_STD_RAD,
+    MOTION_GATE_PROBABILITY,
+)
 from imunav.records import FloatArray
 
 #: The paper's Q for the accelerometer filter (Table 1, best row).
@@ -72,10 +78,10 @@ class GyroKfSettings:
     tilt_source: Literal["gravity", "hold"] = "gravity"
     motion_gravity: bool = False
     motion_tilt_std_rad: float = 0.023
-    accel_rejection_mps2: float = 0.1
-    motion_gate_probability: float = 0.99
-    hover_tau_s: float = 60.0
-    hover_tilt_std_rad: float = 0.05
+    accel_rejection_mps2: float = ACCEL_REJECTION_MPS2
+    motion_gate_probability: float = MOTION_GATE_PROBABILITY
+    hover_tau_s: float = HOVER_TAU_S
+    hover_tilt_std_rad: float = HOVER_TILT_STD_RAD
 
     def __post_init__(self) -> None:
         if not self.gamma >= 0:
