@@ -166,3 +166,13 @@ def test_roll_floor_is_below_the_default_method_and_scale_factors_raise_it() -> 
     plain = np.median(pooled_roll_error_deg(range(6), draws=500))
     assert np.median(ours) > plain
     assert np.median(pooled_roll_error_deg(range(6), draws=500, scale=True)) > 1.5 * plain
+
+
+def test_accelerometer_non_orthogonality_raises_the_roll_floor() -> None:
+    """The accelerometer's axis errors (scale on the diagonal, non-orthogonality off it) read a
+    gravity tilted from the calibration attitude as a tilt no rest can tell apart: with the MEMS
+    priors (0.1 deg) the roll floor rises (20 seeds: median 0.0277 -> 0.0447 deg; asserted > 20 %
+    on 6 seeds)."""
+    scale = pooled_roll_error_deg(range(6), draws=500, scale=True)
+    axes = pooled_roll_error_deg(range(6), draws=500, scale=True, misalignment=True)
+    assert np.median(axes) > 1.2 * np.median(scale)
