@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -17,7 +19,7 @@ from imunav.kalman import (
     gyro_noise,
     motion_gravity_counts,
 )
-from imunav.kalman.kernels import G_HOVER_DEV_MPS2
+from imunav.kalman.kernels import G_ANGLE, G_COS, G_HOVER_DEV_MPS2, G_SIN, TRIG_RESYNC
 from imunav.records import Calibration
 from oracles.kalman import accel_kf_reference, gyro_kf_reference
 
@@ -51,6 +53,38 @@ def _random_case(seed: int, n: int, jitter: float, p_switch: float) -> tuple:
     tilt = rng.normal(0, 0.3, (n, 2))
     accel_w = rng.normal(0, 2.0, (n, 3))
     return _calib(rng), t, rate, tilt, still, accel_w
+
+
+def test_the_angles_sines_follow_by_the_angle_sum_and_stay_libms() -> None:
+    """The gyro step keeps the angles' sin and cos from one sample to the next by the angle sum
+    (libm only every TRIG_RESYNC samples and after a step of 0.01 rad or more). Over 30 resync
+    periods of a yaw at up to 6 rad/s at 100 Hz (steps of up to 0.06 rad: both paths), the yaw
+    wrapping many times, stationary runs between, the angles match the numpy reference (libm
+    every sample) to 1e-9 rad (measured 7e-13), and the kept sines and cosines are libm's of the
+    final angles to 1e-13 (measured 6e-16)."""
+    rng = np.random.default_rng(7)
+    n = 30 * TRIG_RESYNC
+    t = np.arange(n) / 100.0
+    # a yaw of up to 6 rad/s with the body near level (Euler angles stay well conditioned)
+    rate = np.column_stack([np.zeros(n), np.zeros(n), 6.0 * np.sin(0.05 * t) ** 2])
+    rate += rng.normal(0.0, 0.01, (n, 3))
+    still = (t % 40.0) < 2.0
+    rate[still] = rng.normal(0.0, 0.002, (int(still.sum()), 3))
+    tilt = rng.normal(0.0, 0.01, (n, 2))
+    calib = dataclasses.replace(_calib(rng), euler0_rad=np.zeros(3))
+    s = GyroKfSettings(gamma=1e-6)
+    euler, bias, state = gyro_filter(t, rate, tilt, still, calib, s, use_updates=True)
+    r_meas, P0 = gyro_noise(calib, s)
+    euler_ref, bias_ref = gyro_kf_reference(
+        t, rate, tilt, still, use_updates=True, tilt_from_gravity=True,
+        gamma=s.gamma, r_meas=r_meas, angle0=calib.euler0_rad, P0=P0,
+    )  # fmt: skip
+    assert np.ptp(np.unwrap(euler_ref[:, 2])) > 20 * np.pi  # the yaw wrapped many times
+    np.testing.assert_allclose(euler, euler_ref, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(bias, bias_ref, rtol=0, atol=1e-9)
+    final = state[G_ANGLE : G_ANGLE + 3]
+    np.testing.assert_allclose(state[G_SIN : G_SIN + 3], np.sin(final), rtol=0, atol=1e-13)
+    np.testing.assert_allclose(state[G_COS : G_COS + 3], np.cos(final), rtol=0, atol=1e-13)
 
 
 @settings(max_examples=25, deadline=None)

@@ -10,7 +10,8 @@ implementation of the filters' maths; the loops below, the fused navigation kern
 State layouts (indices into the state array; the parameter layouts GP_*, AP_* below):
 
 gyro  : t_prev, started, was_stationary, angle[3], bias[3], P[3 x (p00, p01, p11)], held[3],
-        hover reference deviation, gravity looks in motion accepted / refused by the gate
+        hover reference deviation, gravity looks in motion accepted / refused by the gate,
+        sin and cos of the angles (3 + 3), samples since they were last taken from libm
 accel : t_prev, started, was_stationary, pos[3], vel[3], bias[3], P[3 x (6 upper-triangular)], held[3]
 """
 
@@ -28,7 +29,11 @@ from imunav.kalman.gravity_motion import accel_accepted, follow_hover
 G_T, G_STARTED, G_WAS_STILL = 0, 1, 2
 G_ANGLE, G_BIAS, G_P, G_HELD = 3, 6, 9, 18
 G_HOVER_DEV_MPS2, G_MOTION_ACCEPTED, G_MOTION_REJECTED = 21, 22, 23
-GYRO_STATE_SIZE = 24
+G_SIN, G_COS, G_TRIG_AGE = 24, 27, 30
+GYRO_STATE_SIZE = 31
+#: The angles' sines and cosines follow each step by the angle sum (:func:`_sin_cos_step`) and are
+#: taken from libm again after this many samples (rounding then stays below ~1e-14).
+TRIG_RESYNC = 1024
 
 A_T, A_STARTED, A_WAS_STILL = 0, 1, 2
 A_POS, A_VEL, A_BIAS, A_P, A_HELD = 3, 6, 9, 12, 30
@@ -66,6 +71,24 @@ def _euler_rates(
     """
     qr = q * sr + r * cr
     return p + qr * fdiv(sp, cp), q * cr - r * sr, fdiv(qr, cp)
+
+
+#: Reciprocals of the sine and cosine series' factorial ratios (:func:`_sin_cos_step`).
+_I6, _I20, _I42, _I2, _I12, _I30, _I56 = 1 / 6, 1 / 20, 1 / 42, 1 / 2, 1 / 12, 1 / 30, 1 / 56
+
+
+@kernel(inline="always")
+def _sin_cos_step(x: float, s: float, c: float, d: float) -> tuple[float, float]:
+    """sin x, cos x from s = sin(x - d), c = cos(x - d): the angle sum with the series of sin d and
+    cos d where |d| < 0.01 rad (truncation below 1e-23, so within an ulp or two of libm's), libm
+    beyond. Each step's angles are a small step from the last ones (the midpoint half a step):
+    a libm sincos costs ~100 instructions, five a sample were ~40 % of the causal loop's."""
+    if abs(d) >= 0.01:
+        return math.sin(x), math.cos(x)
+    d2 = d * d
+    sd = d * (1.0 - d2 * _I6 * (1.0 - d2 * _I20 * (1.0 - d2 * _I42)))
+    cd = 1.0 - d2 * _I2 * (1.0 - d2 * _I12 * (1.0 - d2 * _I30 * (1.0 - d2 * _I56)))
+    return s * cd + c * sd, c * cd - s * sd
 
 
 @kernel(inline="always")
@@ -201,17 +224,21 @@ def gyro_step(
     h0 = state[o + G_HELD]
     h1 = state[o + G_HELD + 1]
     h2 = state[o + G_HELD + 2]
-    sr = cr = sp = cp = sy = cy = 0.0
+    # sin and cos of the angles (those of the previous sample), kept by the last step
+    sr, sp, sy = state[o + G_SIN], state[o + G_SIN + 1], state[o + G_SIN + 2]
+    cr, cp, cy = state[o + G_COS], state[o + G_COS + 1], state[o + G_COS + 2]
+    age = state[o + G_TRIG_AGE]
+    a0_in, a1_in, a2_in = a0, a1, a2
     dt = 0.0
     if started:
         dt = t - t_prev
-        sr, cr, sp, cp = math.sin(a0), math.cos(a0), math.sin(a1), math.cos(a1)
-        sy, cy = math.sin(a2), math.cos(a2)
         u0, u1, _u2 = _euler_rates(sr, cr, sp, cp, p, q, r)
-        # midpoint rule: the Euler rates at the middle of the interval
-        m0 = a0 + 0.5 * dt * (u0 - b0)
-        m1 = a1 + 0.5 * dt * (u1 - b1)
-        u0, u1, u2 = _euler_rates(math.sin(m0), math.cos(m0), math.sin(m1), math.cos(m1), p, q, r)
+        # midpoint rule: the Euler rates at the middle of the interval, a + d
+        d0 = 0.5 * dt * (u0 - b0)
+        d1 = 0.5 * dt * (u1 - b1)
+        sm0, cm0 = _sin_cos_step(a0 + d0, sr, cr, d0)
+        sm1, cm1 = _sin_cos_step(a1 + d1, sp, cp, d1)
+        u0, u1, u2 = _euler_rates(sm0, cm0, sm1, cm1, p, q, r)
         # paper eq. (4): chi_{k+1} = A chi_k + B u_k, per axis
         a0 = a0 + dt * (u0 - b0)
         a1 = a1 + dt * (u1 - b1)
@@ -253,6 +280,20 @@ def gyro_step(
     state[o + G_HELD] = h0
     state[o + G_HELD + 1] = h1
     state[o + G_HELD + 2] = h2
+    # the new angles' sin and cos for the next sample: from these by the angle sum, from libm on
+    # the first sample, every TRIG_RESYNC samples, and after a step of 0.01 rad or more (a wrap)
+    resync = not started or age >= TRIG_RESYNC
+    e0 = 1.0 if resync else a0 - a0_in
+    e1 = 1.0 if resync else a1 - a1_in
+    e2 = 1.0 if resync else a2 - a2_in
+    ns0, nc0 = _sin_cos_step(a0, sr, cr, e0)
+    ns1, nc1 = _sin_cos_step(a1, sp, cp, e1)
+    ns2, nc2 = _sin_cos_step(a2, sy, cy, e2)
+    state[o + G_SIN], state[o + G_SIN + 1], state[o + G_SIN + 2] = ns0, ns1, ns2
+    state[o + G_COS], state[o + G_COS + 1], state[o + G_COS + 2] = nc0, nc1, nc2
+    state[o + G_TRIG_AGE] = 0.0 if resync else age + 1.0
+    if not started:  # the first sample only initialises (see the docstring)
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     return sr, cr, sp, cp, sy, cy
 
 
