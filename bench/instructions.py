@@ -13,7 +13,8 @@ Each revision runs in its own process under ``valgrind --tool=callgrind --instr-
 process compiles (or loads) its kernels and warms up uninstrumented, switches the counting on
 (``callgrind_control -i on``), calls ``navigate`` ``--calls`` times on the ``bench/ab.py`` log of
 ``--n`` samples, and switches it off. The whole call is counted: the kernels, libm, and the
-Python around them (validation, calibration, plausibility checks, the trajectory record). An
+Python around them (validation, calibration, plausibility checks, the trajectory record), and
+the few thousand instructions of the process's wait for ``callgrind_control -i off``. An
 older revision is exported as ``bench/ab_inprocess.py`` does (``out/ab/<rev>``). Needs valgrind
 (every machine of this project has it); about 2 minutes per revision and mode once compiled.
 """
@@ -66,6 +67,10 @@ def _child(package_dir: str, package: str, method: str, causal: bool, n: int, ca
     control("off")
 
 
+def mode_name(causal: bool) -> str:
+    return "causal" if causal else "offline"
+
+
 def _count(package_dir: str, package: str, method: str, causal: bool, n: int, calls: int) -> int:
     """Instructions counted in the child for one revision and mode."""
     child = [
@@ -87,11 +92,13 @@ def _count(package_dir: str, package: str, method: str, causal: bool, n: int, ca
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
         )
-        total = 0
-        for path in Path(tmp).glob("callgrind.out.*"):
-            found = re.search(r"^totals: (\d+)", path.read_text(errors="replace"), flags=re.M)
-            total += int(found.group(1)) if found else 0
-        return total
+        counts = [
+            re.search(r"^totals: (\d+)", path.read_text(errors="replace"), flags=re.M)
+            for path in Path(tmp).glob("callgrind.out.*")
+        ]
+        if not counts or not all(counts):
+            raise SystemExit(f"callgrind wrote no totals for {package or 'imunav'} ({mode_name(causal)})")
+        return sum(int(found.group(1)) for found in counts if found)
 
 
 def main() -> None:

@@ -177,6 +177,26 @@ def test_chunked_runs_equal_one_run_exactly(cuts: list[int]) -> None:
     np.testing.assert_array_equal(np.concatenate(p_parts), p_all)
 
 
+def test_a_state_given_by_hand_gets_its_sines_from_its_angles() -> None:
+    """A state whose angles were changed after a run (a re-levelling, say) is taken with the sines
+    of the new angles, so the next chunk equals a run started from them; a state of another size
+    is refused."""
+    calib, t, rate, tilt, still, _a = _random_case(5, 400, 0.0, 0.05)
+    s = GyroKfSettings()
+    _e, _b, st = gyro_filter(t[:200], rate[:200], tilt[:200], still[:200], calib, s, use_updates=True)
+    edited = st.copy()
+    edited[G_ANGLE : G_ANGLE + 3] += (0.2, -0.1, 0.3)
+    fixed = edited.copy()
+    fixed[G_SIN : G_SIN + 3] = np.sin(edited[G_ANGLE : G_ANGLE + 3])
+    fixed[G_COS : G_COS + 3] = np.cos(edited[G_ANGLE : G_ANGLE + 3])
+    part = (t[200:], rate[200:], tilt[200:], still[200:], calib, s)
+    got, _b, _ = gyro_filter(*part, use_updates=True, state=edited)
+    want, _b, _ = gyro_filter(*part, use_updates=True, state=fixed)
+    np.testing.assert_array_equal(got, want)
+    with pytest.raises(SettingsError, match="holds"):
+        gyro_filter(*part, use_updates=True, state=st[:24])
+
+
 def test_the_oracle_comparison_can_fail() -> None:
     """A changed setting changes the kernel's answer beyond the tolerance used above."""
     calib, t, rate, tilt, still, _a = _random_case(11, 200, 0.0, 0.05)

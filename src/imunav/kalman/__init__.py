@@ -22,9 +22,11 @@ from imunav.kalman.kernels import (
     AP_RPOS,
     AP_RZUPT,
     G_ANGLE,
+    G_COS,
     G_MOTION_ACCEPTED,
     G_MOTION_REJECTED,
     G_P,
+    G_SIN,
     GP_FORCE,
     GP_GAMMA,
     GP_GATE,
@@ -150,7 +152,24 @@ def gyro_filter(
         if settings.motion_gravity:
             raise SettingsError("motion_gravity needs the specific forces (accel_b)")
         accel_b = np.zeros((n, 3))
-    st = initial_gyro_state(calib, settings) if state is None else state.copy()
+    if state is None:
+        st = initial_gyro_state(calib, settings)
+    else:
+        if np.shape(state) != (GYRO_STATE_SIZE,):
+            raise SettingsError(
+                f"a gyro filter state holds {GYRO_STATE_SIZE} values, got shape {np.shape(state)}"
+            )
+        st = np.array(state, dtype=np.float64)
+        # the step keeps its angles' sines (kernels._sin_cos_step); a state whose angles were set
+        # or changed by hand gets them anew (one a previous call returned keeps its own: chunks
+        # then give the numbers of one call, bit for bit)
+        angles = st[G_ANGLE : G_ANGLE + 3]
+        sin, cos = np.sin(angles), np.cos(angles)
+        if (
+            np.max(np.abs(st[G_SIN : G_SIN + 3] - sin)) > 1e-12
+            or np.max(np.abs(st[G_COS : G_COS + 3] - cos)) > 1e-12
+        ):
+            st[G_SIN : G_SIN + 3], st[G_COS : G_COS + 3] = sin, cos
     euler = np.empty((n, 3))
     bias = np.empty((n, 3))
     gyro_kf_kernel(

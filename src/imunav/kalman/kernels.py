@@ -32,7 +32,8 @@ G_HOVER_DEV_MPS2, G_MOTION_ACCEPTED, G_MOTION_REJECTED = 21, 22, 23
 G_SIN, G_COS, G_TRIG_AGE = 24, 27, 30
 GYRO_STATE_SIZE = 31
 #: The angles' sines and cosines follow each step by the angle sum (:func:`_sin_cos_step`) and are
-#: taken from libm again after this many samples (rounding then stays below ~1e-14).
+#: taken from libm again once this many steps have followed that way (rounding then stays at
+#: ~1e-14, at most ~2e-13: a couple of ulps a step).
 TRIG_RESYNC = 1024
 
 A_T, A_STARTED, A_WAS_STILL = 0, 1, 2
@@ -82,7 +83,7 @@ def _sin_cos_step(x: float, s: float, c: float, d: float) -> tuple[float, float]
     """sin x, cos x from s = sin(x - d), c = cos(x - d): the angle sum with the series of sin d and
     cos d where |d| < 0.01 rad (truncation below 1e-23, so within an ulp or two of libm's), libm
     beyond. Each step's angles are a small step from the last ones (the midpoint half a step):
-    a libm sincos costs ~100 instructions, five a sample were ~40 % of the causal loop's."""
+    a libm sincos costs ~100 instructions, and five a sample were ~25 % of a causal ``navigate``'s."""
     if abs(d) >= 0.01:
         return math.sin(x), math.cos(x)
     d2 = d * d
